@@ -6,10 +6,12 @@ from scipy import ndimage
 
 from preshape.errors import SensingError
 from preshape.sensing.fusion import fuse
-from preshape.sensing.normals import grid_normals
+from preshape.sensing.normals import grid_normals, least_spread_axes, pixel_normals
 from preshape.sensing.objects import cuboid, sphere
 from preshape.sensing.scan import GROUND_LABEL, Intrinsics, RangeScan, ScanSet
 from preshape.sensing.striper import scan_object
+
+_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
 DOWN = np.array([[1.0, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, 0.5], [0, 0, 0, 1]])
 
@@ -133,3 +135,60 @@ def test_bad_window_raises(window: int, message: str) -> None:
     view = RangeScan(depth=np.ones((3, 3)), T_world_sensor=DOWN)
     with pytest.raises(SensingError, match=message):
         grid_normals(view, window=window)
+
+
+def test_closed_form_axes_agree_with_eigh() -> None:
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(500, 3, 3))
+    cov = a @ np.swapaxes(a, 1, 2)
+    # Nearly planar spreads too: one tiny direction, as a plane patch with noise gives.
+    rot = np.linalg.qr(rng.normal(size=(500, 3, 3)))[0]
+    spreads = rng.uniform(1e-7, 4e-6, size=(500, 3)) * (1.0, 1.0, 1e-4)
+    flat_cov = np.einsum("nij,nj,nkj->nik", rot, spreads, rot)
+    for c in (cov, flat_cov):
+        axes, planar = least_spread_axes(*(c[:, i, j] for i, j in _PAIRS))
+        smallest = np.linalg.eigh(c)[1][:, :, 0]
+        assert planar.all()
+        np.testing.assert_allclose(np.abs(np.einsum("ni,ni->n", axes, smallest)), 1.0, atol=1e-9)
+        np.testing.assert_allclose(np.linalg.norm(axes, axis=1), 1.0, atol=1e-12)
+
+
+def test_closed_form_axes_flag_collinear_and_empty_spreads() -> None:
+    line = np.outer([1.0, 2.0, -1.0], [1.0, 2.0, -1.0])
+    cov = np.stack([line, np.zeros((3, 3)), np.diag([4.0, 1.0, 0.0])])
+    axes, planar = least_spread_axes(*(cov[:, i, j] for i, j in _PAIRS))
+    np.testing.assert_array_equal(planar, [False, False, True])
+    np.testing.assert_allclose(np.abs(axes[2]), [0.0, 0.0, 1.0], atol=1e-12)
+
+
+def test_pixel_normals_do_not_depend_on_which_pixels_are_asked_for() -> None:
+    view = scan_object(sphere(0.03), noise=1.0).views[0]
+    every = grid_normals(view)
+    rows, cols = np.nonzero(view.valid)
+    some = slice(None, None, 7)
+    np.testing.assert_array_equal(
+        pixel_normals(view, rows[some], cols[some]), every[rows[some], cols[some]]
+    )
+    with pytest.raises(SensingError, match="valid pixels only"):
+        r, c = np.argwhere(~view.valid)[0]
+        pixel_normals(view, np.array([r]), np.array([c]))
+
+
+def test_voxel_keeps_the_first_point_of_each_cube_with_its_full_grid_normal() -> None:
+    scans = scan_object(cuboid((0.06, 0.04, 0.03)), noise=1.0)
+    whole = fuse(scans, min_height=1e-3)
+    voxel = 3e-3
+    thin = fuse(scans, min_height=1e-3, voxel=voxel)
+    assert whole.pixels is not None and thin.pixels is not None
+    cells = [tuple(c) for c in np.floor(whole.points / voxel).astype(int)]
+    first: dict[tuple[int, ...], int] = {}
+    for i, cell in enumerate(cells):
+        first.setdefault(cell, i)
+    expected = np.array(sorted(first.values()))
+    assert 0 < len(thin) == len(expected) < len(whole) / 4
+    np.testing.assert_array_equal(thin.points, whole.points[expected])
+    np.testing.assert_array_equal(thin.pixels, whole.pixels[expected])
+    np.testing.assert_array_equal(thin.view_ids, whole.view_ids[expected])
+    np.testing.assert_array_equal(thin.normals, whole.normals[expected])
+    with pytest.raises(SensingError, match="voxel"):
+        fuse(scans, voxel=0.0)

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from preshape.errors import SensingError
-from preshape.sensing.scan import BoolArray, FloatArray, RangeScan
+from preshape.sensing.scan import BoolArray, FloatArray, IntArray, RangeScan
 
 #: Default steepest depth change between neighbours of one surface: tan(80 degrees) per pixel.
 DEFAULT_MAX_SLOPE = float(np.tan(np.radians(80.0)))
@@ -28,13 +28,31 @@ def grid_normals(
     view: RangeScan, *, window: int = 5, max_slope: float = DEFAULT_MAX_SLOPE
 ) -> FloatArray:
     """(H, W, 3) float: unit world normals of ``view`` pointing to the sensor side, NaN where
-    the pixel is invalid.
+    the pixel is invalid. See :func:`pixel_normals` for ``window`` and ``max_slope``."""
+    rows, cols = np.nonzero(view.valid)
+    normals = np.full((*view.shape, 3), np.nan)
+    normals[rows, cols] = pixel_normals(view, rows, cols, window=window, max_slope=max_slope)
+    return normals
+
+
+def pixel_normals(
+    view: RangeScan,
+    rows: IntArray,
+    cols: IntArray,
+    *,
+    window: int = 5,
+    max_slope: float = DEFAULT_MAX_SLOPE,
+    points: FloatArray | None = None,
+) -> FloatArray:
+    """(N, 3) float: unit world normals, towards the sensor side, at the valid pixels
+    (``rows``, ``cols``) (N,) int of ``view``. The work grows with N, not with the grid.
 
     Args:
         window: odd side (pixels) of the neighbourhood a plane is fitted to, at least 3.
         max_slope: neighbours whose depth differs from the centre's by more than
             ``max_slope`` times their distance in the grid (in metres at that depth) are
             taken to be on another surface.
+        points: (H, W, 3) float, ``view.points_world()`` when the caller has it already.
 
     A pixel with fewer than three non-collinear neighbours gets the direction to the sensor.
     """
@@ -42,57 +60,51 @@ def grid_normals(
         raise SensingError(f"window must be an odd number of pixels, at least 3, got {window}")
     if not max_slope > 0:
         raise SensingError(f"max_slope must be positive, got {max_slope}")
-    points = view.points_world()
+    rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
     depth = view.depth
-    valid = view.valid
-    h, w = view.shape
+    centre_depth = depth[rows, cols]
+    if not np.all(np.isfinite(centre_depth)):
+        raise SensingError("pixel_normals takes valid pixels only; some given are invalid")
+    grid = view.points_world() if points is None else points
+    centre = grid[rows, cols]
     r = window // 2
+    # Each pixel's window is a gather at fixed offsets into the padded, flattened grid.
+    width = view.shape[1] + 2 * r
+    di, dj = np.mgrid[-r : r + 1, -r : r + 1].reshape(2, -1)
+    index = ((rows + r) * width + cols + r)[:, None] + (di * width + dj)[None, :]
+    padded_depth = np.pad(depth, r, constant_values=np.nan).ravel()
     if view.intrinsics is None:
-        footprint = np.full((h, w), view.pixel_size)
+        footprint = np.full(len(rows), view.pixel_size)
     else:
-        footprint = depth * 2.0 / (view.intrinsics.fx + view.intrinsics.fy)
-    # Component planes (3, H, W), so that every product below is one contiguous array; NaN
-    # coordinates become 0, their pixels being excluded by the depth test below.
-    centre = np.nan_to_num(np.moveaxis(points, -1, 0))
-    padded = np.pad(centre, ((0, 0), (r, r), (r, r)))
-    padded_depth = np.pad(depth, r, constant_values=np.nan)
-    count = np.zeros((h, w))
-    first = np.zeros((3, h, w))
-    pairs = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
-    second = np.zeros((len(pairs), h, w))
-    # A loop over the window's offsets, each step vectorised over the whole grid.
-    for di in range(-r, r + 1):
-        for dj in range(-r, r + 1):
-            rows, cols = slice(r + di, r + di + h), slice(r + dj, r + dj + w)
-            jump = np.abs(padded_depth[rows, cols] - depth)
-            with np.errstate(invalid="ignore"):
-                same = jump <= max_slope * footprint * max(abs(di), abs(dj))
-            near = (padded[:, rows, cols] - centre) * same
-            count += same
-            first += near
-            for k, (i, j) in enumerate(pairs):
-                second[k] += near[i] * near[j]
-    normals = np.full((h, w, 3), np.nan)
-    enough = valid & (count >= 3)
-    n = count[enough]
-    mean = first[:, enough].T / n[:, None]
-    moments = second[:, enough] / n
-    cov = np.empty((len(n), 3, 3))
-    for k, (i, j) in enumerate(pairs):
-        cov[:, i, j] = cov[:, j, i] = moments[k] - mean[:, i] * mean[:, j]
-    fitted, planar = _least_spread_axes(cov)
-    towards = _towards_sensor(view, points)
-    chosen = np.where(planar[:, None], fitted, towards[enough])
-    normals[enough] = chosen
-    lone = valid & ~enough
-    normals[lone] = towards[lone]
-    flip = np.einsum("...i,...i", normals, towards) < 0
+        footprint = centre_depth * 2.0 / (view.intrinsics.fx + view.intrinsics.fy)
+    reach = max_slope * footprint[:, None] * np.maximum(np.abs(di), np.abs(dj))[None, :]
+    # Invalid neighbours have NaN depth, which fails the test.
+    with np.errstate(invalid="ignore"):
+        same = np.abs(np.take(padded_depth, index) - centre_depth[:, None]) <= reach
+    weight = same.astype(np.float64)
+    count = weight.sum(axis=1)
+    # (N, K) offsets from the centre of the neighbours on its surface, per coordinate.
+    near = [
+        np.where(same, np.take(np.pad(grid[..., a], r).ravel(), index) - centre[:, a, None], 0.0)
+        for a in range(3)
+    ]
+    n = np.maximum(count, 1.0)
+    mean = [u.sum(axis=1) / n for u in near]
+    moments = [
+        np.einsum("nk,nk->n", near[a], near[b]) / n - mean[a] * mean[b]
+        for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+    ]
+    fitted, planar = least_spread_axes(*moments)
+    towards = _towards_sensor(view, centre)
+    normals = np.where((planar & (count >= 3))[:, None], fitted, towards)
+    flip = np.einsum("ij,ij->i", normals, towards) < 0
     normals[flip] *= -1
-    return normals
+    out: FloatArray = normals
+    return out
 
 
 def _towards_sensor(view: RangeScan, points: FloatArray) -> FloatArray:
-    """(H, W, 3) unit directions from each point to the sensor."""
+    """(N, 3) unit directions from each of ``points`` (N, 3) m to the sensor."""
     R, t = view.T_world_sensor[:3, :3], view.T_world_sensor[:3, 3]
     if view.intrinsics is None:
         return np.broadcast_to(-R[:, 2], points.shape).copy()
@@ -101,12 +113,46 @@ def _towards_sensor(view: RangeScan, points: FloatArray) -> FloatArray:
     return out
 
 
-def _least_spread_axes(cov: FloatArray) -> tuple[FloatArray, BoolArray]:
-    """Unit axes of least spread of (N, 3, 3) covariances and whether each is well defined."""
-    values, vectors = np.linalg.eigh(cov)
-    planar: BoolArray = values[:, 1] > 1e-6 * values[:, 2]
-    axes: FloatArray = vectors[:, :, 0]
-    return axes, planar
+def least_spread_axes(
+    xx: FloatArray, xy: FloatArray, xz: FloatArray, yy: FloatArray, yz: FloatArray, zz: FloatArray
+) -> tuple[FloatArray, BoolArray]:
+    """(N, 3) unit axes of least spread of the symmetric covariances with entries ``xx`` ..
+    ``zz`` (N,) each, and (N,) bool, whether each is well defined (the two larger spreads
+    are not both near zero).
+
+    In closed form, several times faster than a batched ``eigh`` of 3 x 3 matrices: the
+    smallest eigenvalue by the trigonometric solution of the characteristic cubic, the axis
+    as the longest cross product of two rows of ``cov - lambda_min I``.
+    """
+    m = (xx + yy + zz) / 3.0
+    a, b, c = xx - m, yy - m, zz - m
+    p = np.sqrt((a * a + b * b + c * c + 2.0 * (xy * xy + xz * xz + yz * yz)) / 6.0)
+    half_det = (a * (b * c - yz * yz) - xy * (xy * c - yz * xz) + xz * (xy * yz - b * xz)) / 2.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(p > 0, half_det / p**3, 0.0)
+    phi = np.arccos(np.clip(ratio, -1.0, 1.0)) / 3.0
+    largest = m + 2.0 * p * np.cos(phi)
+    smallest = m + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    middle = 3.0 * m - largest - smallest
+    r0 = np.stack([xx - smallest, xy, xz])
+    r1 = np.stack([xy, yy - smallest, yz])
+    r2 = np.stack([xz, yz, zz - smallest])
+    crosses = np.stack([_cross(r0, r1), _cross(r0, r2), _cross(r1, r2)])  # (3 pairs, 3, N)
+    lengths = np.einsum("cin,cin->cn", crosses, crosses)
+    best = np.argmax(lengths, axis=0)
+    every = np.arange(len(m))
+    axes = crosses[best, :, every]
+    length = np.sqrt(lengths[best, every])
+    planar: BoolArray = (middle > 1e-6 * largest) & (length > 0)
+    out: FloatArray = axes / np.where(length > 0, length, 1.0)[:, None]
+    return out, planar
+
+
+def _cross(u: FloatArray, v: FloatArray) -> FloatArray:
+    """(3, N) cross products of the columns of ``u`` and ``v`` (3, N)."""
+    return np.stack(
+        [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    )
 
 
 def estimate_normals(
@@ -125,8 +171,11 @@ def estimate_normals(
         raise SensingError(f"k must be at least 3 neighbours, got {k}")
     _, index = cKDTree(p).query(p, k=min(k, len(p)))
     near = p[index] - p[index].mean(axis=1, keepdims=True)
-    cov = np.einsum("nki,nkj->nij", near, near) / near.shape[1]
-    fitted, planar = _least_spread_axes(cov)
+    x, y, z = np.moveaxis(near, -1, 0)
+    pairs = ((x, x), (x, y), (x, z), (y, y), (y, z), (z, z))
+    fitted, planar = least_spread_axes(
+        *(np.einsum("nk,nk->n", u, v) / near.shape[1] for u, v in pairs)
+    )
     normals = np.where(planar[:, None], fitted, (0.0, 0.0, 1.0))
     if viewpoint is not None:
         towards = np.asarray(viewpoint, dtype=np.float64) - p
