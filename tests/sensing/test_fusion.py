@@ -169,8 +169,8 @@ def test_pixel_normals_do_not_depend_on_which_pixels_are_asked_for() -> None:
     np.testing.assert_array_equal(
         pixel_normals(view, rows[some], cols[some]), every[rows[some], cols[some]]
     )
+    r, c = np.argwhere(~view.valid)[0]
     with pytest.raises(SensingError, match="valid pixels only"):
-        r, c = np.argwhere(~view.valid)[0]
         pixel_normals(view, np.array([r]), np.array([c]))
 
 
@@ -179,7 +179,8 @@ def test_voxel_keeps_the_first_point_of_each_cube_with_its_full_grid_normal() ->
     whole = fuse(scans, min_height=1e-3)
     voxel = 3e-3
     thin = fuse(scans, min_height=1e-3, voxel=voxel)
-    assert whole.pixels is not None and thin.pixels is not None
+    assert whole.pixels is not None
+    assert thin.pixels is not None
     cells = [tuple(c) for c in np.floor(whole.points / voxel).astype(int)]
     first: dict[tuple[int, ...], int] = {}
     for i, cell in enumerate(cells):
