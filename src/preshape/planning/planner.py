@@ -370,10 +370,16 @@ def plan(
         name = label = str(source) if isinstance(source, str | Path) else "point cloud"
         pose, n_views = None, len(np.unique(data.view_ids))
         cloud = _above_table(data)
+        n_points = len(cloud)
     else:
         name, label = data.source or str(source), data.source or kind
         pose, n_views = data.T_world_object, len(data.views)
-        cloud = fuse(data, min_height=_TABLE_HEIGHT)
+        # The collision checks keep one point per voxel: fuse (and fit normals to) only those.
+        cloud = fuse(data, min_height=_TABLE_HEIGHT, voxel=(options or PlanOptions()).voxel)
+        n_points = sum(
+            int(np.count_nonzero(view.points_world()[..., 2] > _TABLE_HEIGHT))
+            for view in data.views
+        )
     if not segmentation.features:
         raise PlanningError(f"input {label!r}: segmentation found no graspable feature")
     result = plan_features(
@@ -385,7 +391,7 @@ def plan(
         obstacles=cloud.points,
         obstacle_normals=cloud.normals,
         plan_input=PlanInput(
-            kind=kind, source=name, T_world_object=pose, n_views=n_views, n_points=len(cloud)
+            kind=kind, source=name, T_world_object=pose, n_views=n_views, n_points=n_points
         ),
     )
     return replace(
