@@ -40,6 +40,8 @@ _STEEP_ITERATIONS = 8
 _MAX_STEEP_PER_CLUSTER = 3
 # Local planes tried as seeds per cluster.
 _STEEP_SEEDS = 40
+# Pixels around a region's bounding box that a claim first looks within (doubled as needed).
+_CLAIM_MARGIN = 8
 # Floor of the noise across a surface, as a fraction of the depth noise: a point exactly at
 # the silhouette is not measured infinitely precisely.
 _MIN_ACROSS = 0.01
@@ -153,18 +155,52 @@ class _Grower:
         return True
 
     def claim(self, surface: Surface, region: BoolArray, free: BoolArray) -> BoolArray:
-        """The connected pixels of ``free`` that fit ``surface`` and touch ``region``."""
-        idx = np.flatnonzero(free)
-        idx = idx[self.inliers(surface, idx)]
+        """The connected pixels of ``free`` that fit ``surface`` and touch ``region``.
+
+        Worked out within a box around the region, widened until no claimed pixel lies on a
+        side of the box that is not the grid's edge: the components are then whole, so the
+        result is the whole grid's at the cost of the box.
+        """
+        h, w = free.shape
+        rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
+        if len(rows) == 0:
+            return np.zeros_like(free)
+        margin = _CLAIM_MARGIN
+        while True:
+            r0, r1 = max(int(rows[0]) - margin, 0), min(int(rows[-1]) + 1 + margin, h)
+            c0, c1 = max(int(cols[0]) - margin, 0), min(int(cols[-1]) + 1 + margin, w)
+            part = self._claim_in_box(surface, region, free, (r0, r1, c0, c1))
+            if not (
+                (r0 > 0 and part[0].any())
+                or (r1 < h and part[-1].any())
+                or (c0 > 0 and part[:, 0].any())
+                or (c1 < w and part[:, -1].any())
+            ):
+                break
+            margin *= 2
+        out = np.zeros_like(free)
+        out[r0:r1, c0:c1] = part
+        return out
+
+    def _claim_in_box(
+        self, surface: Surface, region: BoolArray, free: BoolArray, box: tuple[int, int, int, int]
+    ) -> BoolArray:
+        """:meth:`claim` within the rows ``box[0]:box[1]`` and columns ``box[2]:box[3]``."""
+        r0, r1, c0, c1 = box
+        local = np.flatnonzero(free[r0:r1, c0:c1])
+        rr, cc = np.divmod(local, c1 - c0)
+        idx = (rr + r0) * free.shape[1] + cc + c0
+        ok = self.inliers(surface, idx)
+        idx, local = idx[ok], local[ok]
         pts = self.view.points.reshape(-1, 3)[idx]
         agree = np.abs(
             np.einsum("ij,ij->i", surface.normals_at(pts), self.view.normals.reshape(-1, 3)[idx])
         )
-        flat = np.zeros(free.size, dtype=bool)
-        flat[idx[agree > np.cos(self.options.normal_tolerance)]] = True
-        fits = flat.reshape(free.shape)
+        flat = np.zeros((r1 - r0) * (c1 - c0), dtype=bool)
+        flat[local[agree > np.cos(self.options.normal_tolerance)]] = True
+        fits = flat.reshape(r1 - r0, c1 - c0)
         lab, _ = ndimage.label(fits, structure=_FOUR)
-        return _components_touching(lab, region & fits)
+        return _components_touching(lab, region[r0:r1, c0:c1] & fits)
 
     def grow(
         self, region: BoolArray, free: BoolArray, fitted: tuple[Surface, int, float]
@@ -174,13 +210,15 @@ class _Grower:
             new = self.claim(fitted[0], region, free)
             if new.sum() < self.options.min_seed:
                 break
+            changed = np.count_nonzero(new ^ region)
+            if changed == 0:
+                break  # the same pixels: the fit would be the same
             refit = self.fit_region(new, fitted[1], fitted[0])
             if refit is None:
                 break
-            # Stop once fewer than 1% of the pixels change.
-            unchanged = np.count_nonzero(new ^ region) <= 0.01 * region.sum()
             region, fitted = new, refit
-            if unchanged:
+            # Stop once fewer than 1% of the pixels change.
+            if changed <= 0.01 * region.sum():
                 break
         return region, fitted
 
@@ -316,10 +354,15 @@ class _Grower:
 def _core(region: BoolArray, *, radius: float) -> BoolArray:
     """(H, W) bool, the pixels of ``region`` within ``radius`` pixels of its deepest pixel
     (the one farthest from its edge)."""
-    depth = ndimage.distance_transform_edt(region)
-    r, c = np.unravel_index(int(np.argmax(depth)), region.shape)
-    rows, cols = np.ogrid[: region.shape[0], : region.shape[1]]
-    out: BoolArray = region & ((rows - r) ** 2 + (cols - c) ** 2 <= radius**2)
+    # The distance transform within the region's box and a pixel beyond (where the grid has
+    # one): the nearest pixel outside the region is never farther out than that.
+    rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
+    r0, c0 = max(int(rows[0]) - 1, 0), max(int(cols[0]) - 1, 0)
+    box = region[r0 : int(rows[-1]) + 2, c0 : int(cols[-1]) + 2]
+    depth = ndimage.distance_transform_edt(box)
+    r, c = np.unravel_index(int(np.argmax(depth)), box.shape)
+    grid_rows, grid_cols = np.ogrid[: region.shape[0], : region.shape[1]]
+    out: BoolArray = region & ((grid_rows - r - r0) ** 2 + (grid_cols - c - c0) ** 2 <= radius**2)
     return out
 
 

@@ -245,12 +245,12 @@ def _refine_cylinder(
     perpendicular to itself (2), radius (1)."""
     for _ in range(iterations):
         e1, e2 = _perpendicular(axis)
-        v = points - point
-        along = v @ axis
-        radial = v - np.outer(along, axis)
-        dist = np.maximum(np.linalg.norm(radial, axis=1), 1e-12)
-        r1 = (radial @ e1) / dist
-        r2 = (radial @ e2) / dist
+        # Coordinates along the axis and across it, in one product.
+        local = (points - point) @ np.column_stack([axis, e1, e2])
+        along = local[:, 0]
+        dist = np.maximum(np.hypot(local[:, 1], local[:, 2]), 1e-12)
+        r1 = local[:, 1] / dist
+        r2 = local[:, 2] / dist
         J = np.column_stack([-along * r1, -along * r2, -r1, -r2, -np.ones(len(points))])
         # Normal equations: five unknowns, well conditioned, several times faster than lstsq.
         try:
@@ -260,7 +260,7 @@ def _refine_cylinder(
         if not np.all(np.isfinite(delta)):
             break
         axis = axis + delta[0] * e1 + delta[1] * e2
-        axis = axis / np.linalg.norm(axis)
+        axis = axis / np.sqrt(axis @ axis)
         point = point + delta[2] * e1 + delta[3] * e2
         radius = abs(radius + float(delta[4]))
     return point, axis, radius

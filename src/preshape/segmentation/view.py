@@ -181,25 +181,31 @@ def prepare_view(scan: RangeScan, options: SegmentOptions) -> ViewData:
             slice(int(rows_any[0]), int(rows_any[-1]) + 1),
             slice(int(cols_any[0]), int(cols_any[-1]) + 1),
         )
+
+    # Contiguous copies: growing reshapes these arrays to flat pixel lists many times over.
+    def crop(a: FloatArray) -> FloatArray:
+        out: FloatArray = np.ascontiguousarray(a[window])
+        return out
+
     return ViewData(
         scan=scan,
         window=window,
-        points=points[window],
-        normals=normals[window],
-        toward=np.ascontiguousarray(toward[window]),
-        available=available[window],
-        surface=surface[window],
+        points=crop(points),
+        normals=crop(normals),
+        toward=crop(toward),
+        available=np.ascontiguousarray(available[window]),
+        surface=np.ascontiguousarray(surface[window]),
         curvature=Curvature(
-            mean=curv.mean[window],
-            gaussian=curv.gaussian[window],
-            smoothed=curv.smoothed[window],
+            mean=crop(curv.mean),
+            gaussian=crop(curv.gaussian),
+            smoothed=crop(curv.smoothed),
             sigma_second=curv.sigma_second,
         ),
-        types=types[window],
+        types=np.ascontiguousarray(types[window]),
         sigma=sigma,
-        point_sigma=point_sigma[window],
+        point_sigma=crop(point_sigma),
         spacing=spacing,
-        pixel_area=pixel_area[window],
+        pixel_area=crop(pixel_area),
     )
 
 
