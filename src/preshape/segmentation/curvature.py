@@ -83,12 +83,14 @@ def _derivatives(z: FloatArray, spacing: float) -> tuple[FloatArray, ...]:
 
 
 def _gain(sigma: float, difference: FloatArray) -> float:
+    # The smoothing kernel is separable, g(row) g(column), and the difference acts along the
+    # columns: the 2-D kernel's L2 norm is the product of the two 1-D kernels' norms.
     half = int(np.ceil(3.0 * sigma)) + 2
-    delta = np.zeros((2 * half + 1, 2 * half + 1))
-    delta[half, half] = 1.0
-    kernel = ndimage.gaussian_filter(delta, sigma, mode="constant", truncate=3.0)
-    kernel = ndimage.correlate1d(kernel, difference, axis=1, mode="constant")
-    return float(np.sqrt(np.sum(kernel**2)))
+    delta = np.zeros(2 * half + 1)
+    delta[half] = 1.0
+    g = ndimage.gaussian_filter1d(delta, sigma, mode="constant", truncate=3.0)
+    dg = ndimage.correlate1d(g, difference, mode="constant")
+    return float(np.sqrt(np.sum(g**2) * np.sum(dg**2)))
 
 
 def second_derivative_gain(sigma: float) -> float:
