@@ -243,18 +243,19 @@ def _refine_cylinder(
 ) -> tuple[FloatArray, FloatArray, float]:
     """Gauss-Newton steps on the geometric distances: tilt of the axis (2), shift of the axis
     perpendicular to itself (2), radius (1)."""
+    jt = np.empty((5, len(points)))
+    jt[4] = -1.0
     for _ in range(iterations):
         e1, e2 = _perpendicular(axis)
         # Coordinates along the axis and across it, in one product.
-        local = (points - point) @ np.column_stack([axis, e1, e2])
-        along = local[:, 0]
-        dist = np.maximum(np.hypot(local[:, 1], local[:, 2]), 1e-12)
-        r1 = local[:, 1] / dist
-        r2 = local[:, 2] / dist
-        J = np.column_stack([-along * r1, -along * r2, -r1, -r2, -np.ones(len(points))])
+        along, a1, a2 = np.array([axis, e1, e2]) @ (points - point).T
+        dist = np.maximum(np.hypot(a1, a2), 1e-12)
+        r1, r2 = a1 / dist, a2 / dist
+        # The Jacobian's rows: tilts, shifts and radius.
+        jt[0], jt[1], jt[2], jt[3] = -along * r1, -along * r2, -r1, -r2
         # Normal equations: five unknowns, well conditioned, several times faster than lstsq.
         try:
-            delta = np.linalg.solve(J.T @ J, J.T @ (radius - dist))
+            delta = np.linalg.solve(jt @ jt.T, jt @ (radius - dist))
         except np.linalg.LinAlgError:
             break
         if not np.all(np.isfinite(delta)):
