@@ -5,7 +5,7 @@ import pytest
 from scipy import ndimage
 
 from preshape.segmentation import SegmentOptions
-from preshape.segmentation.growing import _core, _Grower
+from preshape.segmentation.growing import _core, _Grower, _touching_in_boxes
 from preshape.segmentation.models import Plane, fit_plane
 from preshape.segmentation.view import prepare_view
 from preshape.sensing.objects import cuboid
@@ -65,3 +65,16 @@ def test_the_core_is_found_as_over_the_whole_grid() -> None:
         rows, cols = np.ogrid[:30, :40]
         expected = region & ((rows - r) ** 2 + (cols - c) ** 2 <= 4.0**2)
         np.testing.assert_array_equal(_core(region, radius=4.0), expected)
+
+
+def test_components_found_in_widening_boxes_equal_the_whole_grid_ones() -> None:
+    rng = np.random.default_rng(11)
+    for _ in range(30):
+        candidates = rng.random((60, 80)) < rng.uniform(0.45, 0.7)
+        region = np.zeros_like(candidates)
+        r, c = rng.integers(0, 60), rng.integers(0, 80)
+        region[r, c] = candidates[r, c] = True
+        lab, _ = ndimage.label(candidates, structure=_FOUR)
+        expected = lab == lab[r, c]
+        found = _touching_in_boxes(region, lambda b, m=candidates: m[b[0] : b[1], b[2] : b[3]])
+        np.testing.assert_array_equal(found, expected)

@@ -12,6 +12,7 @@ better and grows the region replaces the lower one (a plane seed on a sphere bec
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +42,7 @@ _MAX_STEEP_PER_CLUSTER = 3
 # Local planes tried as seeds per cluster.
 _STEEP_SEEDS = 40
 # Pixels around a region's bounding box that a claim first looks within (doubled as needed).
+_Box = tuple[int, int, int, int]
 _CLAIM_MARGIN = 8
 # Floor of the noise across a surface, as a fraction of the depth noise: a point exactly at
 # the silhouette is not measured infinitely precisely.
@@ -155,52 +157,28 @@ class _Grower:
         return True
 
     def claim(self, surface: Surface, region: BoolArray, free: BoolArray) -> BoolArray:
-        """The connected pixels of ``free`` that fit ``surface`` and touch ``region``.
+        """The connected pixels of ``free`` that fit ``surface`` and touch ``region``."""
+        return _touching_in_boxes(region, lambda box: self._fits(surface, free, box))
 
-        Worked out within a box around the region, widened until no claimed pixel lies on a
-        side of the box that is not the grid's edge: the components are then whole, so the
-        result is the whole grid's at the cost of the box.
-        """
-        h, w = free.shape
-        rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
-        if len(rows) == 0:
-            return np.zeros_like(free)
-        margin = _CLAIM_MARGIN
-        while True:
-            r0, r1 = max(int(rows[0]) - margin, 0), min(int(rows[-1]) + 1 + margin, h)
-            c0, c1 = max(int(cols[0]) - margin, 0), min(int(cols[-1]) + 1 + margin, w)
-            part = self._claim_in_box(surface, region, free, (r0, r1, c0, c1))
-            if not (
-                (r0 > 0 and part[0].any())
-                or (r1 < h and part[-1].any())
-                or (c0 > 0 and part[:, 0].any())
-                or (c1 < w and part[:, -1].any())
-            ):
-                break
-            margin *= 2
-        out = np.zeros_like(free)
-        out[r0:r1, c0:c1] = part
-        return out
-
-    def _claim_in_box(
-        self, surface: Surface, region: BoolArray, free: BoolArray, box: tuple[int, int, int, int]
+    def _fits(
+        self, surface: Surface, free: BoolArray, box: _Box, *, normals: bool = True
     ) -> BoolArray:
-        """:meth:`claim` within the rows ``box[0]:box[1]`` and columns ``box[2]:box[3]``."""
+        """(rows, columns) bool over ``box``: the pixels of ``free`` within the inlier
+        distance of ``surface`` and, when ``normals``, whose measured normal agrees with it."""
         r0, r1, c0, c1 = box
         local = np.flatnonzero(free[r0:r1, c0:c1])
         rr, cc = np.divmod(local, c1 - c0)
         idx = (rr + r0) * free.shape[1] + cc + c0
         ok = self.inliers(surface, idx)
         idx, local = idx[ok], local[ok]
-        pts = self.view.points.reshape(-1, 3)[idx]
-        agree = np.abs(
-            np.einsum("ij,ij->i", surface.normals_at(pts), self.view.normals.reshape(-1, 3)[idx])
-        )
+        if normals:
+            pts = self.view.points.reshape(-1, 3)[idx]
+            measured = self.view.normals.reshape(-1, 3)[idx]
+            agree = np.abs(np.einsum("ij,ij->i", surface.normals_at(pts), measured))
+            local = local[agree > np.cos(self.options.normal_tolerance)]
         flat = np.zeros((r1 - r0) * (c1 - c0), dtype=bool)
-        flat[local[agree > np.cos(self.options.normal_tolerance)]] = True
-        fits = flat.reshape(r1 - r0, c1 - c0)
-        lab, _ = ndimage.label(fits, structure=_FOUR)
-        return _components_touching(lab, region[r0:r1, c0:c1] & fits)
+        flat[local] = True
+        return flat.reshape(r1 - r0, c1 - c0)
 
     def grow(
         self, region: BoolArray, free: BoolArray, fitted: tuple[Surface, int, float]
@@ -257,13 +235,13 @@ class _Grower:
             free &= ~patch.mask
         out = []
         for patch in patches:
-            idx = np.flatnonzero(free)
-            ok = self.inliers(patch.surface, idx)
-            fits = np.zeros(free.size, dtype=bool)
-            fits[idx[ok]] = True
-            fits = fits.reshape(free.shape) | patch.mask
-            lab, _ = ndimage.label(fits, structure=_FOUR)
-            mask = _components_touching(lab, patch.mask)
+
+            def fits(box: _Box, patch: Patch = patch, free: BoolArray = free) -> BoolArray:
+                inside = self._fits(patch.surface, free, box, normals=False)
+                found: BoolArray = inside | patch.mask[box[0] : box[1], box[2] : box[3]]
+                return found
+
+            mask = _touching_in_boxes(patch.mask, fits)
             free &= ~mask
             out.append(Patch(patch.view_id, mask, patch.surface))
         return out
@@ -363,6 +341,38 @@ def _core(region: BoolArray, *, radius: float) -> BoolArray:
     r, c = np.unravel_index(int(np.argmax(depth)), box.shape)
     grid_rows, grid_cols = np.ogrid[: region.shape[0], : region.shape[1]]
     out: BoolArray = region & ((grid_rows - r - r0) ** 2 + (grid_cols - c - c0) ** 2 <= radius**2)
+    return out
+
+
+def _touching_in_boxes(region: BoolArray, fits: Callable[[_Box], BoolArray]) -> BoolArray:
+    """(H, W) bool, the 4-connected components of the pixels that ``fits(box)`` finds in a
+    box (rows ``box[0]:box[1]``, columns ``box[2]:box[3]``) that meet ``region``.
+
+    Worked out within a box around the region, widened until no found pixel lies on a side of
+    the box that is not the grid's edge: the components are then whole, so the result is the
+    whole grid's at the cost of the box.
+    """
+    h, w = region.shape
+    rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
+    out = np.zeros_like(region)
+    if len(rows) == 0:
+        return out
+    margin = _CLAIM_MARGIN
+    while True:
+        r0, r1 = max(int(rows[0]) - margin, 0), min(int(rows[-1]) + 1 + margin, h)
+        c0, c1 = max(int(cols[0]) - margin, 0), min(int(cols[-1]) + 1 + margin, w)
+        found = fits((r0, r1, c0, c1))
+        lab, _ = ndimage.label(found, structure=_FOUR)
+        part = _components_touching(lab, region[r0:r1, c0:c1] & found)
+        if not (
+            (r0 > 0 and part[0].any())
+            or (r1 < h and part[-1].any())
+            or (c0 > 0 and part[:, 0].any())
+            or (c1 < w and part[:, -1].any())
+        ):
+            break
+        margin *= 2
+    out[r0:r1, c0:c1] = part
     return out
 
 
