@@ -20,7 +20,8 @@ def _claim_whole_grid(
     """The claim worked out over every free pixel of the grid at once."""
     view, options = grower.view, grower.options
     idx = np.flatnonzero(free)
-    idx = idx[grower.inliers(surface, idx)]
+    ok, _ = grower.inliers(surface, idx, view.points.reshape(-1, 3)[idx])
+    idx = idx[ok]
     pts = view.points.reshape(-1, 3)[idx]
     measured = view.normals.reshape(-1, 3)[idx]
     agree = np.abs(np.einsum("ij,ij->i", surface.normals_at(pts), measured))

@@ -41,7 +41,7 @@ _STEEP_ITERATIONS = 8
 _MAX_STEEP_PER_CLUSTER = 3
 # Local planes tried as seeds per cluster.
 _STEEP_SEEDS = 40
-# Pixels around a region's bounding box that a claim first looks within (doubled as needed).
+# Pixels around a region's bounding box that a claim first looks within.
 _Box = tuple[int, int, int, int]
 _CLAIM_MARGIN = 8
 # Floor of the noise across a surface, as a fraction of the depth noise: a point exactly at
@@ -80,21 +80,24 @@ class _Grower:
         out = np.maximum(self.view.sigma * cos, _MIN_ACROSS * self.view.sigma)
         return out
 
-    def inliers(self, surface: Surface, idx: IntArray) -> BoolArray:
-        """(N,) bool, which of the flat pixel indices ``idx`` lie within ``inlier_sigmas`` of
-        ``surface``'s noise across itself (see :meth:`across`)."""
-        pts = self.view.points.reshape(-1, 3)[idx]
+    def inliers(
+        self, surface: Surface, idx: IntArray, pts: FloatArray
+    ) -> tuple[BoolArray, FloatArray | None]:
+        """(N,) bool, which of the flat pixel indices ``idx`` (points ``pts`` (N, 3) m) lie
+        within ``inlier_sigmas`` of ``surface``'s noise across itself (see :meth:`across`);
+        and the surface's normals at those points where that needed them (else None)."""
         distance = surface.distance(pts)
         reach = self.options.inlier_sigmas
         if self.options.noise_model == "surface":
             out: BoolArray = distance < reach * self.view.point_sigma.ravel()[idx]
-            return out
+            return out, None
         # The noise across is at most sigma: only points that near need the normals.
         near = np.flatnonzero(distance < reach * self.view.sigma)
+        normals = surface.normals_at(pts[near])
+        within = distance[near] < reach * self.across(normals, idx[near])
         out = np.zeros(len(idx), dtype=bool)
-        sig = self.across(surface.normals_at(pts[near]), idx[near])
-        out[near] = distance[near] < reach * sig
-        return out
+        out[near[within]] = True
+        return out, normals[within]
 
     def fit_region(
         self,
@@ -169,12 +172,13 @@ class _Grower:
         local = np.flatnonzero(free[r0:r1, c0:c1])
         rr, cc = np.divmod(local, c1 - c0)
         idx = (rr + r0) * free.shape[1] + cc + c0
-        ok = self.inliers(surface, idx)
+        pts = self.view.points.reshape(-1, 3)[idx]
+        ok, at = self.inliers(surface, idx, pts)
         idx, local = idx[ok], local[ok]
         if normals:
-            pts = self.view.points.reshape(-1, 3)[idx]
+            model = surface.normals_at(pts[ok]) if at is None else at
             measured = self.view.normals.reshape(-1, 3)[idx]
-            agree = np.abs(np.einsum("ij,ij->i", surface.normals_at(pts), measured))
+            agree = np.abs(np.einsum("ij,ij->i", model, measured))
             local = local[agree > np.cos(self.options.normal_tolerance)]
         flat = np.zeros((r1 - r0) * (c1 - c0), dtype=bool)
         flat[local] = True
@@ -348,20 +352,20 @@ def _touching_in_boxes(region: BoolArray, fits: Callable[[_Box], BoolArray]) -> 
     """(H, W) bool, the 4-connected components of the pixels that ``fits(box)`` finds in a
     box (rows ``box[0]:box[1]``, columns ``box[2]:box[3]``) that meet ``region``.
 
-    Worked out within a box around the region, widened until no found pixel lies on a side of
-    the box that is not the grid's edge: the components are then whole, so the result is the
-    whole grid's at the cost of the box.
+    Worked out first within a box around the region: when no found pixel lies on a side of
+    the box that is not the grid's edge, the components are whole, and the result is the whole
+    grid's at the cost of the box; otherwise over the whole grid.
     """
     h, w = region.shape
     rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
     out = np.zeros_like(region)
     if len(rows) == 0:
         return out
-    margin = _CLAIM_MARGIN
-    while True:
-        r0, r1 = max(int(rows[0]) - margin, 0), min(int(rows[-1]) + 1 + margin, h)
-        c0, c1 = max(int(cols[0]) - margin, 0), min(int(cols[-1]) + 1 + margin, w)
-        found = fits((r0, r1, c0, c1))
+    r0, r1 = max(int(rows[0]) - _CLAIM_MARGIN, 0), min(int(rows[-1]) + 1 + _CLAIM_MARGIN, h)
+    c0, c1 = max(int(cols[0]) - _CLAIM_MARGIN, 0), min(int(cols[-1]) + 1 + _CLAIM_MARGIN, w)
+    for box in ((r0, r1, c0, c1), (0, h, 0, w)):
+        r0, r1, c0, c1 = box
+        found = fits(box)
         lab, _ = ndimage.label(found, structure=_FOUR)
         part = _components_touching(lab, region[r0:r1, c0:c1] & found)
         if not (
@@ -371,7 +375,6 @@ def _touching_in_boxes(region: BoolArray, fits: Callable[[_Box], BoolArray]) -> 
             or (c1 < w and part[:, -1].any())
         ):
             break
-        margin *= 2
     out[r0:r1, c0:c1] = part
     return out
 
