@@ -155,13 +155,12 @@ def prepare_view(scan: RangeScan, options: SegmentOptions) -> ViewData:
     norm = np.linalg.norm(n_s, axis=-1, keepdims=True)
     n_s = n_s / np.where(norm > 0, norm, 1.0)
     if scan.intrinsics is None:
-        toward_s = np.broadcast_to(np.array([0.0, 0.0, -1.0]), raw.shape)
+        toward = np.broadcast_to(-R[:, 2], raw.shape)
     else:
         finite = np.where(np.isfinite(raw), raw, 1.0)
-        toward_s = -finite / np.linalg.norm(finite, axis=-1, keepdims=True)
+        toward = (-finite / np.linalg.norm(finite, axis=-1, keepdims=True)) @ R.T
     points = raw @ R.T + t
     normals = n_s @ R.T
-    toward = toward_s @ R.T
 
     surface = valid & np.all(np.isfinite(normals), axis=-1)
     if options.drop_ground:
@@ -182,30 +181,31 @@ def prepare_view(scan: RangeScan, options: SegmentOptions) -> ViewData:
             slice(int(cols_any[0]), int(cols_any[-1]) + 1),
         )
 
-    # Contiguous copies: growing reshapes these arrays to flat pixel lists many times over.
-    def crop(a: FloatArray) -> FloatArray:
+    # Contiguous copies of the arrays that growing reshapes to flat pixel lists many times
+    # over (a reshaped slice would be copied every time).
+    def flat(a: FloatArray) -> FloatArray:
         out: FloatArray = np.ascontiguousarray(a[window])
         return out
 
     return ViewData(
         scan=scan,
         window=window,
-        points=crop(points),
-        normals=crop(normals),
-        toward=crop(toward),
-        available=np.ascontiguousarray(available[window]),
-        surface=np.ascontiguousarray(surface[window]),
+        points=flat(points),
+        normals=flat(normals),
+        toward=flat(toward),
+        available=available[window],
+        surface=surface[window],
         curvature=Curvature(
-            mean=crop(curv.mean),
-            gaussian=crop(curv.gaussian),
-            smoothed=crop(curv.smoothed),
+            mean=curv.mean[window],
+            gaussian=curv.gaussian[window],
+            smoothed=curv.smoothed[window],
             sigma_second=curv.sigma_second,
         ),
-        types=np.ascontiguousarray(types[window]),
+        types=types[window],
         sigma=sigma,
-        point_sigma=crop(point_sigma),
+        point_sigma=flat(point_sigma),
         spacing=spacing,
-        pixel_area=crop(pixel_area),
+        pixel_area=pixel_area[window],
     )
 
 
