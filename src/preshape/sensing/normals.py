@@ -1,7 +1,8 @@
 """Outward surface normals of range data.
 
-Organised data (:func:`grid_normals`): at each valid pixel, the plane through the valid
-neighbours in a ``window`` x ``window`` patch (principal axis of least spread), skipping
+Organised data (:func:`grid_normals` over a whole view, :func:`pixel_normals` at given
+pixels): at each pixel, the plane through the valid neighbours in a ``window`` x ``window``
+patch (principal axis of least spread, in closed form), skipping
 neighbours across a depth jump steeper than ``max_slope`` so that an object's edge does not
 blend with the table behind it; each normal is turned to the sensor side: against the view
 direction of an orthographic sensor, towards the centre of a pinhole camera.
@@ -81,8 +82,7 @@ def pixel_normals(
     # Invalid neighbours have NaN depth, which fails the test.
     with np.errstate(invalid="ignore"):
         same = np.abs(np.take(padded_depth, index) - centre_depth[:, None]) <= reach
-    weight = same.astype(np.float64)
-    count = weight.sum(axis=1)
+    count = np.count_nonzero(same, axis=1)
     # (N, K) offsets from the centre of the neighbours on its surface, per coordinate.
     near = [
         np.where(same, np.take(np.pad(grid[..., a], r).ravel(), index) - centre[:, a, None], 0.0)
