@@ -42,8 +42,9 @@ _MAX_STEEP_PER_CLUSTER = 3
 # Local planes tried as seeds per cluster.
 _STEEP_SEEDS = 40
 # Pixels around a region's bounding box that a claim first looks within.
-_Box = tuple[int, int, int, int]
 _CLAIM_MARGIN = 8
+#: Rows ``[0]:[1]`` and columns ``[2]:[3]`` of a box in a view's grid.
+_Box = tuple[int, int, int, int]
 # Floor of the noise across a surface, as a fraction of the depth noise: a point exactly at
 # the silhouette is not measured infinitely precisely.
 _MIN_ACROSS = 0.01
@@ -85,7 +86,8 @@ class _Grower:
     ) -> tuple[BoolArray, FloatArray | None]:
         """(N,) bool, which of the flat pixel indices ``idx`` (points ``pts`` (N, 3) m) lie
         within ``inlier_sigmas`` of ``surface``'s noise across itself (see :meth:`across`);
-        and the surface's normals at those points where that needed them (else None)."""
+        and the surface's normals at those inliers when the test needed them (the ``"depth"``
+        noise model), else None."""
         distance = surface.distance(pts)
         reach = self.options.inlier_sigmas
         if self.options.noise_model == "surface":
