@@ -16,6 +16,7 @@ from preshape.planning import plan_to_dict, write_plan
 from preshape.sim import (
     Protocol,
     Simulation,
+    closed_grasp,
     grasp_from_plan,
     load_object,
     make_simulation,
@@ -56,6 +57,29 @@ def test_a_known_good_cuboid_grasp_holds(
     assert result.rise >= 0.08
     assert result.slip < 0.02
     assert result.gravity == (True,) * 6
+
+
+def test_the_squeeze_is_balanced_and_the_digits_barely_sink_in(
+    cuboid_plan: dict[str, Any], cuboid_sim: Simulation
+) -> None:
+    _, grasp = grasp_from_plan(cuboid_plan)
+    data = closed_grasp(cuboid_sim, grasp)
+    m = cuboid_sim.model
+    # The driven (proximal) servos: the thumb, opposing both fingers, squeezes as hard as the
+    # two together; each was set 1 N·m (2 N·m) beyond where it stalled, and gives up a little
+    # of it as the contact settles.
+    torque = {d: float(data.actuator(f"{d}_proximal").force[0]) for d in ("thumb", "finger1")}
+    assert torque["thumb"] == pytest.approx(2.0 * torque["finger1"], rel=0.05)
+    assert 0.5 < torque["finger1"] <= 1.0
+    depth = [
+        -data.contact[i].dist
+        for i in range(data.ncon)
+        if cuboid_sim.geom_role[data.contact[i].geom].max() >= 0
+        and cuboid_sim.object_geoms[data.contact[i].geom].any()
+    ]
+    assert depth
+    assert max(depth) < 1e-3  # MuJoCo's default contact softness lets them sink about 4 mm
+    assert m.geom_solref[m.geom("thumb_tip").id][0] == pytest.approx(0.004)
 
 
 def test_an_open_hand_drops_the_object(cuboid_plan: dict[str, Any], cuboid_sim: Simulation) -> None:

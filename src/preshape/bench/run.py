@@ -60,7 +60,7 @@ def _trials(
         start = time.perf_counter()
         t = run_trial(sim, grasp, wrist_error=e)
         seconds.append(time.perf_counter() - start)
-        rows.append({"held": t.held, "reason": t.reason, "wrist_error": list(t.wrist_error)})
+        rows.append(t.to_dict())
     return rows, seconds
 
 

@@ -51,7 +51,10 @@ class SimOptions:
     fingers, so by default it is as strong as the two together), ``abduction_kp`` and
     ``abduction_limit`` of the abduction actuator;
     ``damping`` N·m·s/rad and ``armature`` kg·m² of every hand joint; ``link_density`` kg/m³;
-    ``weld_solref`` the MuJoCo solref (s, damping ratio) of the weld of the hand to the wrist.
+    ``weld_solref`` the MuJoCo solref (s, damping ratio) of the weld of the hand to the wrist;
+    ``contact_solref`` that of every contact. MuJoCo's default (0.02 s) lets a light digit sink
+    millimetres into the object under a squeeze; 0.004 s, twice the timestep (the stiffest
+    MuJoCo integrates stably), keeps it to a fraction of a millimetre.
     """
 
     timestep: float = 0.002
@@ -69,6 +72,7 @@ class SimOptions:
     armature: float = 0.001
     link_density: float = 1000.0
     weld_solref: tuple[float, float] = (0.01, 1.0)
+    contact_solref: tuple[float, float] = (0.004, 1.0)
 
 
 def _num(*values: float) -> str:
@@ -258,6 +262,7 @@ def _skeleton(name: str, options: SimOptions) -> tuple[ET.Element, ET.Element, E
         "geom",
         friction=_num(options.friction, options.torsional_friction, 0.0001),
         density=_num(options.link_density),
+        solref=_num(*options.contact_solref),
         contype=_HAND_TYPE,
         conaffinity=_HAND_AFFINITY,
     )

@@ -5,8 +5,9 @@ as the planner's error box is), the digits to the expanded preshape, and the tri
 once if a hand geom starts more than 1 mm inside the object or the ground. The digits then
 close along the planned trajectory — PROXIMAL drives α, DISTAL drives β (γ follows through its
 coupling) — each target ramping to its joint limit until every digit has stalled, on the
-object or at the limit. The squeeze sets every target to its limit, so a digit in contact
-presses with its actuator's torque limit. The wrist then rises 10 cm in 1 s and holds 1 s. The
+object or at the limit. A digit that stalls on a contact keeps its servo's target a squeeze
+torque beyond where it stopped (1 N·m for a finger; the thumb, which opposes both fingers,
+twice that), and the squeeze settles for 0.2 s. The wrist then rises 10 cm in 1 s and holds 1 s. The
 grasp held when the object rose at least 8 cm and moved less than 2 cm and 15° relative to the
 palm during lift and hold. The gravity test starts from the held grasp and turns gravity on the
 object to each of ±x, ±y, ±z (world) in turn; a grasp that did not hold the lift fails all six.
@@ -48,8 +49,9 @@ class Protocol:
 
     ``close_speed`` is the ramp of the driven joints' targets. A digit stalls when it touches
     the object (or the ground) and its driven joint lags its target by ``stall_lag``: its
-    target is then set ``squeeze`` N·m (for a finger; the thumb's servo is scaled with its
-    gain) beyond where it stopped. Closure ends
+    target is then set ``squeeze`` N·m beyond where it stopped, scaled for each digit by its
+    actuator's torque limit over a finger's (so the thumb squeezes as hard as the two fingers
+    it opposes). Closure ends
     when every digit has stalled or rests at its joint limit (slower than ``stall_speed``), or
     after ``close_time``; the squeeze lasts ``squeeze_time``.
     """
@@ -307,16 +309,20 @@ class _Run:
         m, d = self.model, self.data
         dt = m.opt.timestep
         kp = m.actuator_gainprm[self.actuators, 0]
+        # Each digit squeezes in proportion to its strength (its torque limit): the thumb,
+        # which opposes both fingers, as hard as the two together.
+        limit = m.actuator_forcerange[self.actuators, 1]
+        offset = protocol.squeeze * (limit / limit.min()) / kp
         target = d.ctrl[self.actuators].copy()
         stopped = np.zeros(len(target), dtype=bool)
         for _ in range(round(protocol.close_time / dt)):
             moving = ~stopped
             target[moving] = np.minimum(target[moving] + protocol.close_speed * dt, self.upper)
-            # A digit held back by a contact lags its target: it stops there and squeezes
-            # with `squeeze` N·m (thumb scaled with its gain), its servo keeping its stiffness.
+            # A digit held back by a contact lags its target: it stops there and squeezes,
+            # its servo keeping its stiffness about a target `offset` beyond.
             q = d.qpos[self.qpos]
             lagging = moving & (target - q > protocol.stall_lag) & self.blocked()
-            target[lagging] = np.minimum(q[lagging] + protocol.squeeze / kp[lagging], self.upper)
+            target[lagging] = np.minimum(q[lagging] + offset[lagging], self.upper)
             stopped |= lagging
             at_limit = (target >= self.upper) & (np.abs(d.qvel[self.dofs]) < protocol.stall_speed)
             d.ctrl[self.actuators] = target
