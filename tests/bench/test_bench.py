@@ -25,8 +25,10 @@ from preshape.cli.main import main
 from preshape.errors import PlanningError
 from preshape.hand import TrajectoryKind, forward_kinematics, load_hand
 from preshape.planning import PlanOptions, plan
+from preshape.sensing.fusion import fuse
 from preshape.sensing.objects import cuboid
 from preshape.sensing.striper import scan_object
+from preshape.sim import make_object, make_simulation, run_trial
 
 CONFIG = BenchConfig(tasks=("precision",), trials=1)
 
@@ -102,7 +104,26 @@ def test_forced_trajectory_is_the_only_one_tried() -> None:
         PlanOptions(trajectory="sideways")
 
 
-def test_naive_grasp_faces_down_with_tips_at_mid_height() -> None:
+def _world_tips_and_sweep_low(grasp: object, hand: object) -> tuple[np.ndarray, float]:
+    """The tips' world heights at the start, and the lowest world height of any digit surface
+    along a fine PROXIMAL sweep while its tip has not crossed the palm's centre line."""
+    T, q, delta = grasp.T_world_palm, grasp.joints, grasp.abduction  # type: ignore[attr-defined]
+    tips = forward_kinematics(hand, q, delta)[:, -1, :] @ T[:3, :3].T + T[:3, 3]
+    lowest = np.inf
+    for alpha in np.linspace(q[0, 0], hand.joints[0].upper, 400):  # type: ignore[attr-defined]
+        path = q.copy()
+        path[:, 0] = alpha
+        points = forward_kinematics(hand, path, delta) @ T[:3, :3].T + T[:3, 3]
+        for k in range(hand.n_digits):  # type: ignore[attr-defined]
+            # Palm facing down above the centroid: the centre line is the palm's z axis.
+            outward = np.dot(points[k, -1, :2] - T[:2, 3], points[k, -1, :2] - points[k, 0, :2])
+            if outward < 0.0:
+                continue
+            lowest = min(lowest, float(points[k, :, 2].min()) - 0.008)  # radii 8 mm
+    return tips[:, 2], lowest
+
+
+def test_naive_grasp_faces_down_above_the_centroid_and_its_sweep_clears_the_ground() -> None:
     hand = load_hand("paper")
     rng = np.random.default_rng(3)
     # A slab 80 x 20 mm, 30 mm high, centred at (0.1, -0.05): narrow along world y.
@@ -112,10 +133,27 @@ def test_naive_grasp_faces_down_with_tips_at_mid_height() -> None:
     assert np.allclose(T[:3, 2], (0.0, 0.0, -1.0))
     assert abs(T[1, 0]) > 0.99  # thumb-to-fingers axis across the narrow side
     assert np.allclose(T[:2, 3], points[:, :2].mean(axis=0))
-    tips = forward_kinematics(hand, grasp.joints, grasp.abduction)[:, -1, :]
-    world_tips = tips @ T[:3, :3].T + T[:3, 3]
-    assert np.allclose(world_tips[:, 2], 0.5 * points[:, 2].max(), atol=1e-9)
     assert grasp.trajectory is TrajectoryKind.PROXIMAL
+    tips, lowest = _world_tips_and_sweep_low(grasp, hand)
+    # Tips at mid-height (15 mm) would drive the digits into the table as they close: the
+    # palm rises until the sweep clears it by 2 mm.
+    assert np.all(tips > 0.015 + 0.005)
+    assert lowest == pytest.approx(0.002, abs=3e-4)
+    # A tall object: the tips reach its mid-height and the sweep stays above the ground.
+    tall = points * (1.0, 1.0, 10.0)
+    grasp = naive_grasp(hand, tall)
+    tips, lowest = _world_tips_and_sweep_low(grasp, hand)
+    assert np.allclose(tips, 0.5 * tall[:, 2].max(), atol=1e-9)
+    assert lowest > 0.002
+
+
+def test_naive_grasp_of_a_cube_holds() -> None:
+    hand = load_hand("paper")
+    box = cuboid((0.04, 0.04, 0.04))
+    scans = scan_object(box)
+    sim = make_simulation(hand, make_object(box.mesh, name="cube"))
+    result = run_trial(sim, naive_grasp(hand, fuse(scans, min_height=1e-3).points))
+    assert result.held, result.reason
 
 
 def test_report_files_are_written(tmp_path: Path, full: list[dict[str, object]]) -> None:
@@ -136,9 +174,23 @@ def test_report_files_are_written(tmp_path: Path, full: list[dict[str, object]])
         if r["variant"] == "planned" and r["trials"]
     ]
     assert summary["variants"]["planned"]["zero_error"] == sum(held) / len(held)
+    # Every trial carries the six-direction gravity test, run after a held lift.
+    zero = [
+        r["trials"][0]
+        for rec in full
+        for r in rec["results"]  # type: ignore[attr-defined]
+        if r["variant"] == "planned" and r["trials"]
+    ]
+    assert all(set(t["gravity"]) == {"+x", "-x", "+y", "-y", "+z", "-z"} for t in zero)
+    assert all(t["held"] or not any(t["gravity"].values()) for t in zero)
+    all_six = [all(t["gravity"].values()) for t in zero]
+    assert any(all_six)
+    assert summary["variants"]["planned"]["gravity_zero_error"] == sum(all_six) / len(all_six)
     data = json.loads((tmp_path / "report.json").read_text())
     assert data["config"]["trials"] == 1
-    assert "| planned (all) |" in (tmp_path / "report.md").read_text()
+    markdown = (tmp_path / "report.md").read_text()
+    assert "| planned (all) |" in markdown
+    assert "gravity, under error" in markdown
 
 
 def test_cli_runs_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

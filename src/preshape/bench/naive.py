@@ -6,11 +6,32 @@ import numpy as np
 from numpy.typing import NDArray
 
 from preshape.errors import SimError
-from preshape.hand import Hand, Preshape, TrajectoryKind, forward_kinematics
+from preshape.hand import Hand, Preshape, TrajectoryKind, digit_frames, forward_kinematics
 from preshape.planning.preshapes import preshape_table
 from preshape.sim import PlannedGrasp
 
 FloatArray = NDArray[np.float64]
+
+
+#: Clearance (m) of the digits from the ground along the baseline's closure, as the planner's.
+GROUND_CLEARANCE = 0.002
+
+
+def _sweep_depth(hand: Hand, q: FloatArray, delta: float, *, samples: int = 64) -> float:
+    """The deepest point (palm-frame z, m, radii included) of any digit as the PROXIMAL
+    closure flexes α from ``q`` (n_digits, n_joints) until the digit's tip crosses the palm's
+    centre line."""
+    alphas = np.linspace(q[0, 0], hand.joints[0].upper, samples)
+    path = np.broadcast_to(q, (samples, *q.shape)).copy()
+    path[..., 0] = alphas[:, None]
+    points = forward_kinematics(hand, path, delta)  # (S, D, J + 1, 3)
+    _, u = digit_frames(hand, delta)
+    outside = np.einsum("sdk,dk->sd", points[..., -1, :2], u[:, :2]) > 0.0
+    # Each point's radius: a joint's is its link's, the tip's the tip sphere's.
+    tips = np.array([[d.tip_radius] for d in hand.digits])
+    radii = np.concatenate([hand.link_radii, np.maximum(hand.link_radii[:, -1:], tips)], axis=1)
+    depth = points[..., 2] + radii
+    return float(np.max(np.where(outside[..., None], depth, -np.inf)))
 
 
 def naive_grasp(hand: Hand, points: FloatArray) -> PlannedGrasp:
@@ -18,7 +39,9 @@ def naive_grasp(hand: Hand, points: FloatArray) -> PlannedGrasp:
     facing down above the points' centroid, thumb-to-finger axis along their narrowest
     horizontal principal direction, the widest MANIPULATION preshape at zero abduction
     (clamped to the hand's limits), and the palm at the height where the tips reach the
-    object's mid-height; all digits close PROXIMAL."""
+    object's mid-height, or higher where the digits would otherwise touch the ground
+    (:data:`GROUND_CLEARANCE`) before their tips cross the palm's centre line; all digits
+    close PROXIMAL."""
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 3:
         raise SimError(f"naive grasp: expected (N, 3) object points, N >= 3, got {pts.shape}")
@@ -35,7 +58,8 @@ def naive_grasp(hand: Hand, points: FloatArray) -> PlannedGrasp:
     T = np.eye(4)
     T[:3, 0], T[:3, 1], T[:3, 2] = x_axis, np.cross(z_axis, x_axis), z_axis
     mid = 0.5 * float(pts[:, 2].max())
-    T[:3, 3] = (centre[0], centre[1], mid + float(np.mean(tips[:, 2])))
+    height = max(mid + float(np.mean(tips[:, 2])), _sweep_depth(hand, q, delta) + GROUND_CLEARANCE)
+    T[:3, 3] = (centre[0], centre[1], height)
     return PlannedGrasp(
         strategy="naive",
         trajectory=TrajectoryKind.PROXIMAL,

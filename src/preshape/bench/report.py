@@ -34,6 +34,10 @@ def _variants(records: list[dict[str, Any]], wrist_error: float) -> dict[str, An
         attempts_sampled = sampled + [False] * sum(
             len(run[0]["trials"]) - 1 if run else 0 for r in rows if not r["trials"]
         )
+        # The gravity test: a trial passes when it held in all six directions (a trial that
+        # did not hold the lift fails all six).
+        gravity_zero = [all(r["trials"][0]["gravity"].values()) for r in run]
+        gravity_sampled = [all(t["gravity"].values()) for r in run for t in r["trials"][1:]]
         errors = np.array([np.max(np.abs(t["wrist_error"])) for r in run for t in r["trials"][1:]])
         by_error = []
         for lo, hi in itertools.pairwise(ERROR_BINS):
@@ -52,6 +56,8 @@ def _variants(records: list[dict[str, Any]], wrist_error: float) -> dict[str, An
             "zero_error": _rate(zero),
             "sampled": _rate(sampled),
             "sampled_all_attempts": _rate(attempts_sampled),
+            "gravity_zero_error": _rate(gravity_zero),
+            "gravity_sampled": _rate(gravity_sampled),
             "by_error": by_error,
         }
     return variants
@@ -95,7 +101,8 @@ def summarise(records: list[dict[str, Any]], *, wrist_error: float) -> dict[str,
     }
 
 
-def _pct(value: float | None) -> str:
+def percent(value: float | None) -> str:
+    """A rate as ``"12.3%"``, ``"-"`` for None."""
     return "-" if value is None else f"{value * 100:.1f}%"
 
 
@@ -109,8 +116,8 @@ def _markdown(summary: dict[str, Any], config: dict[str, Any]) -> str:
         f"±{mm:.0f} mm (seed {config['seed']}), plus one at zero error.",
         "",
         "| variant | attempts | planned | held at zero error | held under error (planned) "
-        "| held under error (all attempts) |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| held under error (all attempts) | gravity, zero error | gravity, under error |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     tables = {"all": summary["variants"]}
     if len(summary["groups"]) > 1:
@@ -119,12 +126,13 @@ def _markdown(summary: dict[str, Any], config: dict[str, Any]) -> str:
         for name, v in variants.items():
             lines.append(
                 f"| {name} ({group}) | {v['attempts']} | {v['planned']} | "
-                f"{_pct(v['zero_error'])} | {_pct(v['sampled'])} | "
-                f"{_pct(v['sampled_all_attempts'])} |"
+                f"{percent(v['zero_error'])} | {percent(v['sampled'])} | "
+                f"{percent(v['sampled_all_attempts'])} | {percent(v['gravity_zero_error'])} | "
+                f"{percent(v['gravity_sampled'])} |"
             )
     lines += ["", "| strategy | trials | held under error |", "| --- | --- | --- |"]
     for name, s in summary["strategies"].items():
-        lines.append(f"| {name} | {s['trials']} | {_pct(s['sampled'])} |")
+        lines.append(f"| {name} | {s['trials']} | {percent(s['sampled'])} |")
     median = summary["trial_median_seconds"]
     lines += [
         "",
@@ -132,6 +140,9 @@ def _markdown(summary: dict[str, Any], config: dict[str, Any]) -> str:
         "Time per stage (s, all objects): "
         + ", ".join(f"{k} {v:.1f}" for k, v in summary["stage_seconds"].items())
         + ".",
+        "",
+        "Gravity: the share of trials that held the lift and then held with gravity turned "
+        "to each of the six world directions (±x, ±y, ±z) in turn for 0.5 s.",
         "",
         f"Skip rule: {summary['skip_rule']}",
     ]

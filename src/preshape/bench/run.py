@@ -58,7 +58,7 @@ def _trials(
     rows, seconds = [], []
     for e in errors:
         start = time.perf_counter()
-        t = run_trial(sim, grasp, wrist_error=e)
+        t = run_trial(sim, grasp, wrist_error=e, gravity=True)
         seconds.append(time.perf_counter() - start)
         rows.append(t.to_dict())
     return rows, seconds
@@ -67,11 +67,13 @@ def _trials(
 def run_object(obj: BenchObject, config: BenchConfig) -> dict[str, Any]:
     """Scan ``obj`` with the two default views, plan each task (and the PROXIMAL-always and
     DISTAL-always ablations), and run every grasp, its preshape unexpanded, and the naive
-    baseline at zero wrist error and under ``config.trials`` errors.
+    baseline at zero wrist error and under ``config.trials`` errors, each trial that held
+    followed by the six-direction gravity test.
 
     Returns the object's JSON record: ``object``, ``group``, ``skipped`` (a reason, or
     None), ``results`` (one per task and variant: ``task``, ``variant``, ``strategy``,
-    ``reason`` when nothing was planned, ``min_friction``, ``trials``), ``timings`` (s per
+    ``reason`` when nothing was planned, ``min_friction``, ``trials``: each a
+    :meth:`~preshape.sim.TrialResult.to_dict`), ``timings`` (s per
     stage) and ``trial_seconds`` (the time of every trial)."""
     hand = load_hand(config.hand)
     timings = {"sensing": 0.0, "segmentation": 0.0, "planning": 0.0, "simulation": 0.0}

@@ -84,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
         run_benchmark,
         write_report,
     )
+    from preshape.bench.report import percent
     from preshape.planning.planner import parse_task
 
     if args.trials < 0:
@@ -108,11 +109,10 @@ def run(args: argparse.Namespace) -> int:
     )
     summary = write_report(records, asdict(config), args.out)
     for name, v in summary["variants"].items():
-        zero = "-" if v["zero_error"] is None else f"{v['zero_error'] * 100:.1f}%"
-        sampled = "-" if v["sampled"] is None else f"{v['sampled'] * 100:.1f}%"
         print(
-            f"{name:<13s} planned {v['planned']}/{v['attempts']}  zero error {zero}  "
-            f"under error {sampled}"
+            f"{name:<13s} planned {v['planned']}/{v['attempts']}  "
+            f"zero error {percent(v['zero_error'])}  under error {percent(v['sampled'])}  "
+            f"gravity under error {percent(v['gravity_sampled'])}"
         )
     print(f"{len(records)}/{len(objects)} objects; report in {args.out}/report.md")
     return 0
