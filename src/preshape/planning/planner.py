@@ -181,7 +181,9 @@ def plan_features(
                 grasps.append(result)
             else:
                 failures.append(Failure(gset, result))
-    grasps.sort(key=lambda g: g.score)
+    # Grasps whose digits keep clear of the table under the wrist's vertical error first,
+    # each group by score.
+    grasps.sort(key=lambda g: (_ground_shortfall(g, the_hand, error[2], ground_z) > 0, g.score))
     elapsed = time.perf_counter() - start
     return Plan(
         input=plan_input or PlanInput(kind="features", source=f"{len(features)} features"),
@@ -297,6 +299,30 @@ def _plan_set(
         trajectories={k.value: note for k, note in notes.items()},
         score=deviation / options.deviation_scale + min(mu, 1e6),
     )
+
+
+def _ground_shortfall(
+    grasp: Grasp, hand: Hand, error_z: float, ground_z: float, *, samples: int = 16
+) -> float:
+    """How far (m) a vertical wrist error of ``error_z`` m could carry a digit into the ground
+    on its way from the expanded preshape to the grasp; 0 when there is room for it.
+
+    A grasp low on a short face sweeps its tips into the table when the wrist is low: the
+    digits stall on the table or start inside it, and the object stays behind.
+    """
+    start = grasp.joints["expanded"].joints
+    end = grasp.joints["grasp"].joints
+    t = np.linspace(0.0, 1.0, samples)[:, None, None]
+    points = forward_kinematics(hand, start + t * (end - start), grasp.joints["grasp"].abduction)
+    world_z = points @ grasp.wrist_pose[2, :3] + grasp.wrist_pose[2, 3]  # (S, D, J + 1)
+    # A capsule's lowest point is at an end: each joint's radius is its link's, the tip's the
+    # larger of its link's and the tip sphere's.
+    tips = np.array([d.tip_radius for d in hand.digits])
+    radii = np.concatenate(
+        [hand.link_radii, np.maximum(hand.link_radii[:, -1], tips)[:, None]], axis=1
+    )
+    clearance = float(np.min(world_z - radii)) - ground_z
+    return max(0.0, error_z - clearance)
 
 
 #: Points at or below this height (m) are the table's, not obstacles.
