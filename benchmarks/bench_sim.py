@@ -8,11 +8,13 @@ Run as ``python3 benchmarks/bench_sim.py`` (single core: set OMP_NUM_THREADS=1).
 
 from __future__ import annotations
 
+from functools import partial
+
 from preshape.planning import plan, plan_to_dict
 from preshape.sensing.scenes import scene_names
 from preshape.sim import grasp_from_plan, load_object, make_simulation, run_trial
 from preshape.sim.verification import verify
-from timing import median_seconds, report
+from timing import median_cpu_seconds, median_seconds, report
 
 TASKS = ("precision", "lateral", "manipulation")
 
@@ -29,8 +31,11 @@ def main() -> None:
             hand, grasp = grasp_from_plan(data)
             sim = make_simulation(hand, obj)
             if scene == "cuboid":
-                seconds = median_seconds(lambda s=sim, g=grasp: run_trial(s, g), repeat=5)
-                report(f"run_trial {scene} {task} (lift and hold, no gravity test)", seconds)
+                for gravity in (False, True):
+                    fn = partial(run_trial, sim, grasp, gravity=gravity)
+                    label = f"run_trial {scene} {task} ({'with' if gravity else 'no'} gravity test)"
+                    report(label, median_seconds(fn, repeat=5))
+                    report(f"{label} [cpu]", median_cpu_seconds(fn, repeat=5))
             result = verify(data, obj, trials=10, wrist_error=0.01, seed=0)
             zero = result.trials[0]
             gravity = "-" if zero.gravity is None else f"{sum(zero.gravity)}/6"

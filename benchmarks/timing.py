@@ -1,4 +1,4 @@
-"""Shared timing helper for the benchmark scripts: medians of repeated wall-clock runs."""
+"""Shared timing helpers for the benchmark scripts: medians of repeated runs, wall clock or CPU."""
 
 from __future__ import annotations
 
@@ -16,6 +16,17 @@ def median_seconds(fn: Callable[[], object], *, repeat: int = 20, warmup: int = 
         start = time.perf_counter()
         fn()
         times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def median_cpu_seconds(fn: Callable[[], object], *, repeat: int = 20) -> float:
+    """Median CPU time of this process (``time.process_time``) in seconds over ``repeat`` runs
+    of ``fn()``: unlike wall time, not inflated by other work on a shared machine."""
+    times = []
+    for _ in range(repeat):
+        start = time.process_time()
+        fn()
+        times.append(time.process_time() - start)
     return statistics.median(times)
 
 
