@@ -15,9 +15,11 @@ in μ. The solve therefore has up to three parts:
 1. A candidate: in a plane, the exact optimum from the grasp's critical twists
    (:mod:`preshape.quality.planar`); in 3-D, a lower bound from the twists that Farkas'
    lemma offers as proofs of too little friction, by a Dinkelbach iteration over small
-   linear programs (:func:`_relaxed_lower_bound`).
-2. One feasibility program at the candidate (plus ``tol``): forces found there make the
-   candidate the answer, since it is also a lower bound.
+   linear programs (:func:`_relaxed_lower_bound`). Its last program, at the bound plus
+   ``tol``, has no such twist, and its dual values are then contact forces at that μ:
+   when they balance with every contact pushing, they make the bound the answer.
+2. Otherwise one feasibility program at the candidate (plus ``tol``): forces found there
+   make the candidate the answer, since it is also a lower bound.
 3. Otherwise (a 3-D optimum where a contact's best proof leaves it untouched, or an
    external wrench), bisection over feasibility programs, from the candidate as lower end
    and the friction ratio of forces without friction bound as upper end; every feasible
@@ -49,6 +51,16 @@ from preshape.quality.contacts import (
 )
 from preshape.quality.planar import critical_friction
 from preshape.quality.program import INF, LinearProgram
+
+#: Bound on the twist's coordinates. The ratios are the same for every multiple of a
+#: twist; the programs take twists sliding by at most 1 at every contact (a tighter
+#: normalisation than a box on the twist, in fewer steps), and this bound only closes the
+#: twists that slide nowhere.
+TWIST_BOUND = 1e3
+
+#: Largest wrench residual (N, torques over the characteristic length) of forces read off
+#: duals, with the least normal component scaled to 1 N.
+DUAL_RESIDUAL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -138,18 +150,22 @@ def min_friction(
     target = -wrenches.external(external_wrench)
     shrink = 0.0 if use_plane else 1.0 - float(np.cos(np.pi / cone_edges))
 
-    programs = _Equilibrium(wrenches, target)
+    programs = None
     lower = 0.0
     if external_wrench is None:
+        certified = None
         if use_plane:
             lower = critical_friction(wrenches.normal, wrenches.tangent[:, 0])[0]
         else:
-            lower = _relaxed_lower_bound(wrenches, tol=tol)
-        if np.isfinite(lower):
-            confirmed = programs.solve(mu=lower + tol * max(1.0, lower))
-            if confirmed is not None:
-                forces = wrenches.world_forces(*confirmed)
-                return MinFriction(lower, True, "", forces, use_plane, lower * shrink)
+            lower, certified = _relaxed_lower_bound(wrenches, tol=tol)
+        if certified is None and np.isfinite(lower):
+            programs = _Equilibrium(wrenches, target)
+            certified = programs.solve(mu=lower + tol * max(1.0, lower))
+        if certified is not None:
+            forces = wrenches.world_forces(*certified)
+            return MinFriction(lower, True, "", forces, use_plane, lower * shrink)
+    if programs is None:
+        programs = _Equilibrium(wrenches, target)
     free = programs.solve(mu=None)
     if free is None:
         return _infeasible(p.shape[0], use_plane, "no contact forces balance at any friction")
@@ -243,22 +259,29 @@ def _bisect(
     return high, best
 
 
-def _relaxed_lower_bound(wrenches: ContactWrenches, *, tol: float, max_iter: int = 50) -> float:
-    """``sup_y min_i N_i(y) / D_i(y)`` over twists ``y`` in the unit box, by the Dinkelbach
-    iteration of Crouzeix, Ferland and Schaible.
+def _relaxed_lower_bound(
+    wrenches: ContactWrenches, *, tol: float, max_iter: int = 50
+) -> tuple[float, tuple[FloatArray, FloatArray] | None]:
+    """``sup_y min_i N_i(y) / D_i(y)`` over twists ``y``, by the Dinkelbach
+    iteration of Crouzeix, Ferland and Schaible, to within ``tol · max(1, μ)`` below; with
+    contact forces at the bound plus that margin when the last program's duals give some.
 
     ``N_i(y) = −a_i·y`` and ``D_i(y) = max_k b_ik·y`` for the wrenches ``a_i`` of unit pushes
     and ``b_ik`` of unit tangential forces. A twist with ``N_i − μ D_i > 0`` at every contact
     proves μ too small (Farkas), so this is a lower bound on the minimum friction; it is the
     minimum unless the best twists leave some contact untouched (``N_i = D_i = 0``), that is
     unless the optimum lets a contact stop pushing. Each step solves
-    ``max_y min_i w_i (N_i(y) − λ D_i(y))`` with ``w_i`` the last ``1 / D_i`` (which makes
-    the convergence superlinear) and moves λ up to the smallest ratio of the new twist.
-    Returns ``inf`` when a twist slides at no contact, which no friction resists.
+    ``max_y min_i w_i (N_i(y) − λ' D_i(y))`` at ``λ' = λ + tol · max(1, λ)``, with ``w_i``
+    the last ``1 / D_i`` (which makes the convergence superlinear), and moves λ up to the
+    smallest ratio of the new twist; once no twist is left at ``λ'`` (every twist found
+    has a margin ``N_i − λ' D_i`` within round-off of zero at some contact), λ is within
+    the margin of the supremum, and the program's duals are forces at ``λ'``
+    (:func:`_dual_forces`). Returns ``(inf, None)`` when a twist slides at no contact,
+    which no friction resists.
     """
     count, edges, dim = wrenches.tangent.shape
     # Variables: y (dim), z, s (count); minimise −z subject to
-    # z / w_i + a_i·y + λ s_i <= 0 and b_ik·y − s_i <= 0, s_i >= 0 standing for D_i(y).
+    # z / w_i + a_i·y + λ s_i <= 0 and b_ik·y − s_i <= 0, 0 <= s_i <= 1 standing for D_i(y).
     # Only the z and s_i coefficients of the first N rows change between steps.
     pushes = np.hstack([wrenches.normal, np.ones((count, 1)), np.eye(count)])
     slides = np.hstack(
@@ -275,31 +298,65 @@ def _relaxed_lower_bound(wrenches: ContactWrenches, *, tol: float, max_iter: int
         np.vstack([pushes, slides]),
         np.full(count * (edges + 1), -INF),
         np.zeros(count * (edges + 1)),
-        np.concatenate([-np.ones(dim), [-INF], np.zeros(count)]),
-        np.concatenate([np.ones(dim), [INF], np.full(count, INF)]),
+        np.concatenate([np.full(dim, -TWIST_BOUND), [-INF], np.zeros(count)]),
+        np.concatenate([np.full(dim, TWIST_BOUND), [INF], np.ones(count)]),
     )
     rows = np.arange(count)
+    weight_cols = np.full(count, dim)
     lam = 0.0
     weight = np.ones(count)
     for _ in range(max_iter):
-        program.set_coefficients(rows, np.full(count, dim), 1.0 / weight)
-        program.set_coefficients(rows, dim + 1 + rows, np.full(count, lam))
-        solved = program.solve()
-        if solved is None or -solved[1] <= tol * 1e-3:
-            return lam
+        trial = lam + tol * max(1.0, lam)
+        program.set_coefficients(rows, weight_cols, 1.0 / weight)
+        program.set_coefficients(rows, dim + 1 + rows, np.full(count, trial))
+        try:
+            solved = program.solve()
+        except QualityError:
+            # Twists that barely slide can drive λ to where the program is too badly
+            # scaled for HiGHS; the bound so far stands.
+            solved = None
+        if solved is None:
+            return lam, None
         y = solved[0][:dim]
         push = -wrenches.normal @ y
         slide = np.max(wrenches.tangent @ y, axis=1)
-        sliding = slide > 0.0
+        # Round-off in the twist's unit wrenches: margins below it prove nothing.
+        noise = 1e-12 * max(1.0, trial) * float(np.abs(y).max())
+        if not float(np.min(push - trial * slide)) > noise:
+            return lam, _dual_forces(program, wrenches, mu=trial, tol=tol)
+        sliding = slide > noise
         if not np.any(sliding):
-            return float(np.inf)
-        step = float(np.min(push[sliding] / slide[sliding]))
-        if step <= lam:
-            return lam
-        # Every step's twist is itself a proof for all μ below its ratio: stop once the
-        # steps are below the tolerance rather than solve once more to see a zero optimum.
-        if step - lam <= 1e-3 * tol * max(1.0, step):
-            return step
-        lam = step
-        weight = 1.0 / np.maximum(slide, 1e-6 * float(slide.max()))
-    return lam
+            return float(np.inf), None
+        # Every margin is positive, so the smallest ratio is above ``trial``.
+        lam = float(np.min(push[sliding] / slide[sliding]))
+        # Weights 1 / D_i up to a common factor, which leaves the step alone, chosen for
+        # coefficients 1 / w_i of at most 1; the floor keeps the weights finite.
+        most = float(slide.max())
+        weight = most / np.maximum(slide, 1e-6 * most)
+    return lam, None
+
+
+def _dual_forces(
+    program: LinearProgram, wrenches: ContactWrenches, *, mu: float, tol: float
+) -> tuple[FloatArray, FloatArray] | None:
+    """Forces ``(normal components (N,), edge forces (N, K))`` at friction ``mu`` from the
+    duals of a twist program with no twist left, or None unless every contact pushes.
+
+    The duals of the push rows are normal components and those of the slide rows edge
+    forces, with friction ratio at most ``mu`` and wrench residual the program's optimum;
+    a program with several dual optima may return one where a contact does not push.
+    Scaled to a least normal component of 1 N, they count only if they balance within
+    :data:`DUAL_RESIDUAL` and keep within ``mu`` up to ``10⁻³ tol``.
+    """
+    count, edges, _ = wrenches.tangent.shape
+    duals = -program.row_duals()
+    least = float(duals[:count].min())
+    if not least > 0.0:
+        return None
+    normal = duals[:count] / least
+    tangential = np.maximum(duals[count:], 0.0).reshape(count, edges) / least
+    residual = wrenches.normal.T @ normal + np.einsum("nk,nkd->d", tangential, wrenches.tangent)
+    ratio = float(np.max(tangential.sum(axis=1) / normal))
+    if np.abs(residual).max() > DUAL_RESIDUAL or ratio > mu + 1e-3 * tol * max(1.0, mu):
+        return None
+    return normal, tangential
