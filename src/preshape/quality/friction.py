@@ -46,6 +46,7 @@ from preshape.quality.contacts import (
     FloatArray,
     best_plane,
     contact_wrenches,
+    cross,
     reference_and_length,
     validate_contacts,
 )
@@ -157,7 +158,8 @@ def min_friction(
         if use_plane:
             lower = critical_friction(wrenches.normal, wrenches.tangent[:, 0])[0]
         else:
-            lower, certified = _relaxed_lower_bound(wrenches, tol=tol)
+            start = _flat_forces_bound(p, wrenches.inward)
+            lower, certified = _relaxed_lower_bound(wrenches, start=start, tol=tol)
         if certified is None and np.isfinite(lower):
             programs = _Equilibrium(wrenches, target)
             certified = programs.solve(mu=lower + tol * max(1.0, lower))
@@ -260,11 +262,12 @@ def _bisect(
 
 
 def _relaxed_lower_bound(
-    wrenches: ContactWrenches, *, tol: float, max_iter: int = 50
+    wrenches: ContactWrenches, *, start: float, tol: float, max_iter: int = 50
 ) -> tuple[float, tuple[FloatArray, FloatArray] | None]:
     """``sup_y min_i N_i(y) / D_i(y)`` over twists ``y``, by the Dinkelbach
-    iteration of Crouzeix, Ferland and Schaible, to within ``tol · max(1, μ)`` below; with
-    contact forces at the bound plus that margin when the last program's duals give some.
+    iteration of Crouzeix, Ferland and Schaible from ``start`` (a lower bound on the
+    minimum friction), to within ``tol · max(1, μ)`` below; with contact forces at the
+    bound plus that margin when the last program's duals give some.
 
     ``N_i(y) = −a_i·y`` and ``D_i(y) = max_k b_ik·y`` for the wrenches ``a_i`` of unit pushes
     and ``b_ik`` of unit tangential forces. A twist with ``N_i − μ D_i > 0`` at every contact
@@ -277,7 +280,8 @@ def _relaxed_lower_bound(
     has a margin ``N_i − λ' D_i`` within round-off of zero at some contact), λ is within
     the margin of the supremum, and the program's duals are forces at ``λ'``
     (:func:`_dual_forces`). Returns ``(inf, None)`` when a twist slides at no contact,
-    which no friction resists.
+    which no friction resists; a ``start`` above the supremum (which it may be when the
+    optimum lets a contact stop pushing) as it is.
     """
     count, edges, dim = wrenches.tangent.shape
     # Variables: y (dim), z, s (count); minimise −z subject to
@@ -303,7 +307,7 @@ def _relaxed_lower_bound(
     )
     rows = np.arange(count)
     weight_cols = np.full(count, dim)
-    lam = 0.0
+    lam = start
     weight = np.ones(count)
     for _ in range(max_iter):
         trial = lam + tol * max(1.0, lam)
@@ -334,6 +338,46 @@ def _relaxed_lower_bound(
         most = float(slide.max())
         weight = most / np.maximum(slide, 1e-6 * most)
     return lam, None
+
+
+def _flat_forces_bound(points: FloatArray, inward: FloatArray) -> float:
+    """A lower bound on the minimum friction of two or three contacts without external
+    wrench, from the flat that their forces must lie in; 0 for more contacts or a flat
+    that the points do not fix (coincident or collinear points).
+
+    Moments about the line through two of three contacts leave only the third force, which
+    must therefore lie in the plane of the three points; two forces must lie on the line
+    through their points. A push ``u_i`` at an angle ``α_i`` to that flat takes a
+    tangential force of at least ``tan α_i`` times the normal one to turn the contact force
+    into it, in the circular cone and so in the pyramid inscribed in it.
+
+    Parameters
+    ----------
+    points : (N, 3) float, metres
+    inward : (N, 3) float
+        Unit inward normals.
+    """
+    count = points.shape[0]
+    if count == 3:
+        first, second = points[1] - points[0], points[2] - points[0]
+        axis = cross(first, second)
+        scale = float(np.linalg.norm(first) * np.linalg.norm(second))
+    elif count == 2:
+        axis = points[1] - points[0]
+        scale = float(np.abs(points).max())
+    else:
+        return 0.0
+    size = float(np.linalg.norm(axis))
+    if not size > 1e-9 * scale:
+        return 0.0
+    along = np.minimum(np.abs(inward @ (axis / size)), 1.0)
+    # Sine and cosine of each push's angle to the plane (axis its normal) or the line.
+    sine, cosine = (
+        (along, np.sqrt(1.0 - along**2)) if count == 3 else (np.sqrt(1.0 - along**2), along)
+    )
+    if np.any(cosine <= 1e-12):
+        return 0.0
+    return float(np.max(sine / cosine))
 
 
 def _dual_forces(
