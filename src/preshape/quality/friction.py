@@ -283,6 +283,8 @@ def _relaxed_lower_bound(
     which no friction resists; a ``start`` above the supremum (which it may be when the
     optimum lets a contact stop pushing) as it is.
     """
+    if not np.isfinite(start):
+        return start, None
     count, edges, dim = wrenches.tangent.shape
     # Variables: y (dim), z, s (count); minimise −z subject to
     # z / w_i + a_i·y + λ s_i <= 0 and b_ik·y − s_i <= 0, 0 <= s_i <= 1 standing for D_i(y).
@@ -349,7 +351,8 @@ def _flat_forces_bound(points: FloatArray, inward: FloatArray) -> float:
     must therefore lie in the plane of the three points; two forces must lie on the line
     through their points. A push ``u_i`` at an angle ``α_i`` to that flat takes a
     tangential force of at least ``tan α_i`` times the normal one to turn the contact force
-    into it, in the circular cone and so in the pyramid inscribed in it.
+    into it, in the circular cone and so in the pyramid inscribed in it. Two pushes that
+    point the same way along their line need infinite friction.
 
     Parameters
     ----------
@@ -377,6 +380,10 @@ def _flat_forces_bound(points: FloatArray, inward: FloatArray) -> float:
     )
     if np.any(cosine <= 1e-12):
         return 0.0
+    if count == 2 and (inward[0] @ axis) * (inward[1] @ axis) > 0.0:
+        # Both pushes point the same way along the line: the forces, opposite along it,
+        # cannot both push.
+        return float(np.inf)
     return float(np.max(sine / cosine))
 
 
