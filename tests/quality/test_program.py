@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import textwrap
+
 import numpy as np
 import pytest
 
@@ -45,3 +49,43 @@ def test_infeasible_program_gives_none() -> None:
     # x + y <= -1 with x, y >= 0 has no solution.
     program.set_row_bounds(np.array([0]), np.array([-INF]), np.array([-1.0]))
     assert program.solve() is None
+
+
+def test_row_duals_of_the_hand_solved_program() -> None:
+    """At x = y = 1/2 the cost (1, 2) is π₀ (1, 1) + π₁ (1, −1): π = (3/2, −1/2), the first
+    row held at its lower bound, the second at its upper one."""
+    program = _program()
+    assert program.solve() is not None
+    assert program.row_duals() == pytest.approx([1.5, -0.5])
+
+
+def test_solves_after_another_model_started_a_larger_thread_pool() -> None:
+    """HiGHS refuses a one-thread run once a model in the process has run on two threads;
+    the program then solves on the pool there is. Its own process, as the pool is shared."""
+    script = textwrap.dedent(
+        """
+        import numpy as np
+        from highspy._core import _Highs
+        from preshape.quality.program import INF, LinearProgram
+
+        other = _Highs()
+        other.setOptionValue("output_flag", False)
+        other.setOptionValue("threads", 2)
+        other.addVar(0.0, 1.0)
+        other.run()
+        program = LinearProgram(
+            np.array([1.0, 2.0]),
+            np.array([[1.0, 1.0], [1.0, -1.0]]),
+            np.array([1.0, -INF]),
+            np.array([INF, 0.0]),
+            np.zeros(2),
+            np.full(2, INF),
+        )
+        solved = program.solve()
+        print(*solved[0], solved[1])
+        """
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert [float(v) for v in done.stdout.split()] == pytest.approx([0.5, 0.5, 1.5])

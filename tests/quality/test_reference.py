@@ -85,3 +85,28 @@ def test_solver_matches_plain_bisection(grasps: SimpleNamespace, planar: bool) -
     # The sample holds both kinds of grasp, so both branches above were exercised.
     assert any(outcomes)
     assert not all(outcomes)
+
+
+@pytest.mark.parametrize(
+    ("seed", "count", "motion", "planar_sample"),
+    [
+        (1029, 3, None, False),  # a step's round-off once passed for "infeasible"
+        (5419, 5, 419, False),  # bisection near the minimum, where HiGHS' warm start fails
+        (5215, 5, 215, False),
+        (2747, 2, 439, False),  # a twist at round-off level once gave a huge false step
+        (1160, 2, None, False),  # infeasible pairs
+        (881, 2, 2, True),
+    ],
+)
+def test_solver_matches_plain_bisection_on_hard_grasps(
+    grasps: SimpleNamespace, seed: int, count: int, motion: int | None, planar_sample: bool
+) -> None:
+    points, normals = grasps.random_grasp(seed, count, planar=planar_sample)
+    if motion is not None:
+        rotation, shift = grasps.rigid_motion(motion)
+        points, normals = points @ rotation.T + shift, normals @ rotation.T
+    result = min_friction(points, normals, planar=False)
+    expected = _reference_mu(points, normals, planar=False)
+    assert result.feasible == bool(np.isfinite(expected))
+    if result.feasible:
+        assert result.mu == pytest.approx(expected, rel=1e-5, abs=1e-6)
