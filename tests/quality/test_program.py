@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-import textwrap
-
 import numpy as np
 import pytest
 
@@ -57,35 +53,3 @@ def test_row_duals_of_the_hand_solved_program() -> None:
     program = _program()
     assert program.solve() is not None
     assert program.row_duals() == pytest.approx([1.5, -0.5])
-
-
-def test_solves_after_another_model_started_a_larger_thread_pool() -> None:
-    """HiGHS refuses a one-thread run once a model in the process has run on two threads;
-    the program then solves on the pool there is. Its own process, as the pool is shared."""
-    script = textwrap.dedent(
-        """
-        import numpy as np
-        from highspy._core import _Highs
-        from preshape.quality.program import INF, LinearProgram
-
-        other = _Highs()
-        other.setOptionValue("output_flag", False)
-        other.setOptionValue("threads", 2)
-        other.addVar(0.0, 1.0)
-        other.run()
-        program = LinearProgram(
-            np.array([1.0, 2.0]),
-            np.array([[1.0, 1.0], [1.0, -1.0]]),
-            np.array([1.0, -INF]),
-            np.array([INF, 0.0]),
-            np.zeros(2),
-            np.full(2, INF),
-        )
-        solved = program.solve()
-        print(*solved[0], solved[1])
-        """
-    )
-    done = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=60
-    )
-    assert [float(v) for v in done.stdout.split()] == pytest.approx([0.5, 0.5, 1.5])

@@ -5,11 +5,6 @@ coefficients or row bounds (the friction coefficient of a bisection step, the we
 Dinkelbach step). Building each through :mod:`scipy.optimize` costs about a millisecond of
 wrapping per call; one model through HiGHS' own bindings (:mod:`highspy`), changed in place,
 re-solves from the last simplex basis in a tenth of that.
-
-Each model runs HiGHS on one thread: waking its worker threads costs more than the whole
-solve of these small programs. HiGHS keeps one thread pool per process, though, and refuses
-a one-thread run once another model there has started a larger pool; a model that meets
-that refusal falls back to the default pool (:meth:`LinearProgram.solve`).
 """
 
 from __future__ import annotations
@@ -57,7 +52,6 @@ class LinearProgram:
         self._highs.setOptionValue("output_flag", False)
         # Presolve would rework the changed model on every solve and drop the warm basis.
         self._highs.setOptionValue("presolve", "off")
-        self._highs.setOptionValue("threads", 1)
         self._highs.passModel(
             cols,
             rows,
@@ -90,18 +84,16 @@ class LinearProgram:
         """An optimal ``(x (n,), objective)``, or None when there is none (infeasible,
         unbounded, or the solver stopped short).
 
-        A run that HiGHS refuses is repeated once from scratch on its default thread pool:
-        the refusal is either the one-thread run after another model started a larger
-        pool, or a warm start gone numerically wrong (a feasibility program near the
-        least μ, where the squeeze that balances grows without bound).
+        A run that HiGHS gives up on is repeated once from scratch: a warm start can go
+        numerically wrong (a feasibility program near the least μ, where the squeeze that
+        balances grows without bound).
 
         Raises
         ------
         QualityError
-            When HiGHS refuses to run the model at all.
+            When HiGHS gives up on the program from scratch as well.
         """
         if self._highs.run() == highspy.HighsStatus.kError:
-            self._highs.setOptionValue("threads", 0)
             self._highs.clearSolver()
             if self._highs.run() == highspy.HighsStatus.kError:
                 raise QualityError("HiGHS failed to solve a linear program of the quality measures")
