@@ -317,12 +317,7 @@ def _relaxed_lower_bound(
         trial = lam + tol * max(1.0, lam)
         program.set_coefficients(rows, weight_cols, 1.0 / weight)
         program.set_coefficients(rows, dim + 1 + rows, np.full(count, trial))
-        try:
-            solved = program.solve()
-        except QualityError:
-            # Twists that barely slide can drive λ to where the program is too badly
-            # scaled for HiGHS; the bound so far stands.
-            solved = None
+        solved = program.solve()
         if solved is None:
             return lam, None
         y = solved[0][:dim]
