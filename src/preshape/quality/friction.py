@@ -309,14 +309,14 @@ def _relaxed_lower_bound(
         np.concatenate([np.full(dim, -TWIST_BOUND), [-INF], np.zeros(count)]),
         np.concatenate([np.full(dim, TWIST_BOUND), [INF], np.ones(count)]),
     )
-    rows = np.arange(count)
-    weight_cols = np.full(count, dim)
+    # The changing coefficients: the z column's 1 / w_i, then the s_i columns' λ.
+    rows = np.tile(np.arange(count), 2)
+    cols = np.concatenate([np.full(count, dim), dim + 1 + np.arange(count)])
     lam = start
-    weight = np.ones(count)
+    inverse_weight = np.ones(count)
     for _ in range(max_iter):
         trial = lam + tol * max(1.0, lam)
-        program.set_coefficients(rows, weight_cols, 1.0 / weight)
-        program.set_coefficients(rows, dim + 1 + rows, np.full(count, trial))
+        program.set_coefficients(rows, cols, np.concatenate([inverse_weight, [trial] * count]))
         solved = program.solve()
         if solved is None:
             return lam, None
@@ -335,7 +335,7 @@ def _relaxed_lower_bound(
         # Weights 1 / D_i up to a common factor, which leaves the step alone, chosen for
         # coefficients 1 / w_i of at most 1; the floor keeps the weights finite.
         most = float(slide.max())
-        weight = most / np.maximum(slide, 1e-6 * most)
+        inverse_weight = np.maximum(slide, 1e-6 * most) / most
     return lam, None
 
 
