@@ -45,3 +45,11 @@ def test_infeasible_program_gives_none() -> None:
     # x + y <= -1 with x, y >= 0 has no solution.
     program.set_row_bounds(np.array([0]), np.array([-INF]), np.array([-1.0]))
     assert program.solve() is None
+
+
+def test_row_duals_of_the_hand_solved_program() -> None:
+    """At x = y = 1/2 the cost (1, 2) is π₀ (1, 1) + π₁ (1, −1): π = (3/2, −1/2), the first
+    row held at its lower bound, the second at its upper one."""
+    program = _program()
+    assert program.solve() is not None
+    assert program.row_duals() == pytest.approx([1.5, -0.5])

@@ -15,9 +15,13 @@ in μ. The solve therefore has up to three parts:
 1. A candidate: in a plane, the exact optimum from the grasp's critical twists
    (:mod:`preshape.quality.planar`); in 3-D, a lower bound from the twists that Farkas'
    lemma offers as proofs of too little friction, by a Dinkelbach iteration over small
-   linear programs (:func:`_relaxed_lower_bound`).
-2. One feasibility program at the candidate (plus ``tol``): forces found there make the
-   candidate the answer, since it is also a lower bound.
+   linear programs (:func:`_relaxed_lower_bound`). For two or three contacts it starts
+   from the friction that turns each push into the line or plane that their forces must
+   lie in (:func:`_flat_forces_bound`). Its last program, at the bound plus ``tol``, has
+   no such twist, and its dual values are then contact forces at that μ: when they
+   balance with every contact pushing, they make the bound the answer.
+2. Otherwise one feasibility program at the candidate (plus ``tol``): forces found there
+   make the candidate the answer, since it is also a lower bound.
 3. Otherwise (a 3-D optimum where a contact's best proof leaves it untouched, or an
    external wrench), bisection over feasibility programs, from the candidate as lower end
    and the friction ratio of forces without friction bound as upper end; every feasible
@@ -44,11 +48,22 @@ from preshape.quality.contacts import (
     FloatArray,
     best_plane,
     contact_wrenches,
+    cross,
     reference_and_length,
     validate_contacts,
 )
 from preshape.quality.planar import critical_friction
 from preshape.quality.program import INF, LinearProgram
+
+#: Bound on the twist's coordinates. The ratios are the same for every multiple of a
+#: twist; the programs take twists sliding by at most 1 at every contact (a tighter
+#: normalisation than a box on the twist, in fewer steps), and this bound only closes the
+#: twists that slide nowhere.
+TWIST_BOUND = 1e3
+
+#: Largest wrench residual (N, torques over the characteristic length) of forces read off
+#: duals, with the least normal component scaled to 1 N.
+DUAL_RESIDUAL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -138,18 +153,23 @@ def min_friction(
     target = -wrenches.external(external_wrench)
     shrink = 0.0 if use_plane else 1.0 - float(np.cos(np.pi / cone_edges))
 
-    programs = _Equilibrium(wrenches, target)
+    programs = None
     lower = 0.0
     if external_wrench is None:
+        certified = None
         if use_plane:
             lower = critical_friction(wrenches.normal, wrenches.tangent[:, 0])[0]
         else:
-            lower = _relaxed_lower_bound(wrenches, tol=tol)
-        if np.isfinite(lower):
-            confirmed = programs.solve(mu=lower + tol * max(1.0, lower))
-            if confirmed is not None:
-                forces = wrenches.world_forces(*confirmed)
-                return MinFriction(lower, True, "", forces, use_plane, lower * shrink)
+            start = _flat_forces_bound(p, wrenches.inward)
+            lower, certified = _relaxed_lower_bound(wrenches, start=start, tol=tol)
+        if certified is None and np.isfinite(lower):
+            programs = _Equilibrium(wrenches, target)
+            certified = programs.solve(mu=lower + tol * max(1.0, lower))
+        if certified is not None:
+            forces = wrenches.world_forces(*certified)
+            return MinFriction(lower, True, "", forces, use_plane, lower * shrink)
+    if programs is None:
+        programs = _Equilibrium(wrenches, target)
     free = programs.solve(mu=None)
     if free is None:
         return _infeasible(p.shape[0], use_plane, "no contact forces balance at any friction")
@@ -243,22 +263,33 @@ def _bisect(
     return high, best
 
 
-def _relaxed_lower_bound(wrenches: ContactWrenches, *, tol: float, max_iter: int = 50) -> float:
-    """``sup_y min_i N_i(y) / D_i(y)`` over twists ``y`` in the unit box, by the Dinkelbach
-    iteration of Crouzeix, Ferland and Schaible.
+def _relaxed_lower_bound(
+    wrenches: ContactWrenches, *, start: float, tol: float, max_iter: int = 50
+) -> tuple[float, tuple[FloatArray, FloatArray] | None]:
+    """``sup_y min_i N_i(y) / D_i(y)`` over twists ``y``, by the Dinkelbach
+    iteration of Crouzeix, Ferland and Schaible from ``start`` (a lower bound on the
+    minimum friction), to within ``tol · max(1, μ)`` below; with contact forces at the
+    bound plus that margin when the last program's duals give some.
 
     ``N_i(y) = −a_i·y`` and ``D_i(y) = max_k b_ik·y`` for the wrenches ``a_i`` of unit pushes
     and ``b_ik`` of unit tangential forces. A twist with ``N_i − μ D_i > 0`` at every contact
     proves μ too small (Farkas), so this is a lower bound on the minimum friction; it is the
     minimum unless the best twists leave some contact untouched (``N_i = D_i = 0``), that is
     unless the optimum lets a contact stop pushing. Each step solves
-    ``max_y min_i w_i (N_i(y) − λ D_i(y))`` with ``w_i`` the last ``1 / D_i`` (which makes
-    the convergence superlinear) and moves λ up to the smallest ratio of the new twist.
-    Returns ``inf`` when a twist slides at no contact, which no friction resists.
+    ``max_y min_i w_i (N_i(y) − λ' D_i(y))`` at ``λ' = λ + tol · max(1, λ)``, with ``w_i``
+    the last ``1 / D_i`` (which makes the convergence superlinear), and moves λ up to the
+    smallest ratio of the new twist; once no twist is left at ``λ'`` (every twist found
+    has a margin ``N_i − λ' D_i`` within round-off of zero at some contact), λ is within
+    the margin of the supremum, and the program's duals are forces at ``λ'``
+    (:func:`_dual_forces`). Returns ``(inf, None)`` when a twist slides at no contact,
+    which no friction resists; a ``start`` above the supremum (which it may be when the
+    optimum lets a contact stop pushing) as it is.
     """
+    if not np.isfinite(start):
+        return start, None
     count, edges, dim = wrenches.tangent.shape
     # Variables: y (dim), z, s (count); minimise −z subject to
-    # z / w_i + a_i·y + λ s_i <= 0 and b_ik·y − s_i <= 0, s_i >= 0 standing for D_i(y).
+    # z / w_i + a_i·y + λ s_i <= 0 and b_ik·y − s_i <= 0, 0 <= s_i <= 1 standing for D_i(y).
     # Only the z and s_i coefficients of the first N rows change between steps.
     pushes = np.hstack([wrenches.normal, np.ones((count, 1)), np.eye(count)])
     slides = np.hstack(
@@ -275,31 +306,105 @@ def _relaxed_lower_bound(wrenches: ContactWrenches, *, tol: float, max_iter: int
         np.vstack([pushes, slides]),
         np.full(count * (edges + 1), -INF),
         np.zeros(count * (edges + 1)),
-        np.concatenate([-np.ones(dim), [-INF], np.zeros(count)]),
-        np.concatenate([np.ones(dim), [INF], np.full(count, INF)]),
+        np.concatenate([np.full(dim, -TWIST_BOUND), [-INF], np.zeros(count)]),
+        np.concatenate([np.full(dim, TWIST_BOUND), [INF], np.ones(count)]),
     )
-    rows = np.arange(count)
-    lam = 0.0
-    weight = np.ones(count)
+    # The changing coefficients: the z column's 1 / w_i, then the s_i columns' λ.
+    rows = np.tile(np.arange(count), 2)
+    cols = np.concatenate([np.full(count, dim), dim + 1 + np.arange(count)])
+    lam = start
+    inverse_weight = np.ones(count)
     for _ in range(max_iter):
-        program.set_coefficients(rows, np.full(count, dim), 1.0 / weight)
-        program.set_coefficients(rows, dim + 1 + rows, np.full(count, lam))
+        trial = lam + tol * max(1.0, lam)
+        program.set_coefficients(rows, cols, np.concatenate([inverse_weight, [trial] * count]))
         solved = program.solve()
-        if solved is None or -solved[1] <= tol * 1e-3:
-            return lam
+        if solved is None:
+            return lam, None
         y = solved[0][:dim]
         push = -wrenches.normal @ y
         slide = np.max(wrenches.tangent @ y, axis=1)
-        sliding = slide > 0.0
+        # Round-off in the twist's unit wrenches: margins below it prove nothing.
+        noise = 1e-12 * max(1.0, trial) * float(np.abs(y).max())
+        if not float(np.min(push - trial * slide)) > noise:
+            return lam, _dual_forces(program, wrenches, mu=trial, tol=tol)
+        sliding = slide > noise
         if not np.any(sliding):
-            return float(np.inf)
-        step = float(np.min(push[sliding] / slide[sliding]))
-        if step <= lam:
-            return lam
-        # Every step's twist is itself a proof for all μ below its ratio: stop once the
-        # steps are below the tolerance rather than solve once more to see a zero optimum.
-        if step - lam <= 1e-3 * tol * max(1.0, step):
-            return step
-        lam = step
-        weight = 1.0 / np.maximum(slide, 1e-6 * float(slide.max()))
-    return lam
+            return float(np.inf), None
+        # Every margin is positive, so the smallest ratio is above ``trial``.
+        lam = float(np.min(push[sliding] / slide[sliding]))
+        # Weights 1 / D_i up to a common factor, which leaves the step alone, chosen for
+        # coefficients 1 / w_i of at most 1; the floor keeps the weights finite.
+        most = float(slide.max())
+        inverse_weight = np.maximum(slide, 1e-6 * most) / most
+    return lam, None
+
+
+def _flat_forces_bound(points: FloatArray, inward: FloatArray) -> float:
+    """A lower bound on the minimum friction of two or three contacts without external
+    wrench, from the flat that their forces must lie in; 0 for more contacts or a flat
+    that the points do not fix (coincident or collinear points).
+
+    Moments about the line through two of three contacts leave only the third force, which
+    must therefore lie in the plane of the three points; two forces must lie on the line
+    through their points. A push ``u_i`` at an angle ``α_i`` to that flat takes a
+    tangential force of at least ``tan α_i`` times the normal one to turn the contact force
+    into it, in the circular cone and so in the pyramid inscribed in it. Two pushes that
+    point the same way along their line need infinite friction.
+
+    Parameters
+    ----------
+    points : (N, 3) float, metres
+    inward : (N, 3) float
+        Unit inward normals.
+    """
+    count = points.shape[0]
+    if count == 3:
+        first, second = points[1] - points[0], points[2] - points[0]
+        axis = cross(first, second)
+        scale = float(np.linalg.norm(first) * np.linalg.norm(second))
+    elif count == 2:
+        axis = points[1] - points[0]
+        scale = float(np.abs(points).max())
+    else:
+        return 0.0
+    size = float(np.linalg.norm(axis))
+    if not size > 1e-9 * scale:
+        return 0.0
+    along = np.minimum(np.abs(inward @ (axis / size)), 1.0)
+    # Sine and cosine of each push's angle to the plane (axis its normal) or the line.
+    sine, cosine = (
+        (along, np.sqrt(1.0 - along**2)) if count == 3 else (np.sqrt(1.0 - along**2), along)
+    )
+    if np.any(cosine <= 1e-12):
+        return 0.0
+    if count == 2 and (inward[0] @ axis) * (inward[1] @ axis) > 0.0:
+        # Both pushes point the same way along the line: the forces, opposite along it,
+        # cannot both push.
+        return float(np.inf)
+    return float(np.max(sine / cosine))
+
+
+def _dual_forces(
+    program: LinearProgram, wrenches: ContactWrenches, *, mu: float, tol: float
+) -> tuple[FloatArray, FloatArray] | None:
+    """Forces ``(normal components (N,), edge forces (N, K))`` at friction ``mu`` from the
+    duals of a twist program with no twist left, or None unless every contact pushes.
+
+    The duals of the push rows are normal components and those of the slide rows edge
+    forces, with friction ratio at most ``mu`` and wrench residual the program's optimum;
+    a program with several dual optima may return one where a contact does not push.
+    Scaled to a least normal component of 1 N, they count only if they balance within
+    :data:`DUAL_RESIDUAL` and keep within ``mu`` up to ``10⁻³ tol``.
+    """
+    count, edges, _ = wrenches.tangent.shape
+    duals = -program.row_duals()
+    least = float(duals[:count].min())
+    if not least > 0.0:
+        return None
+    normal = duals[:count] / least
+    tangential = np.maximum(duals[count:], 0.0).reshape(count, edges) / least
+    residual = wrenches.normal.T @ normal + np.einsum("nk,nkd->d", tangential, wrenches.tangent)
+    ratio = float(np.max(tangential.sum(axis=1) / normal))
+    if np.abs(residual).max() > DUAL_RESIDUAL or ratio > mu + 1e-3 * tol * max(1.0, mu):
+        return None
+    return normal, tangential

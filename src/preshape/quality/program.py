@@ -84,14 +84,26 @@ class LinearProgram:
         """An optimal ``(x (n,), objective)``, or None when there is none (infeasible,
         unbounded, or the solver stopped short).
 
+        A run that HiGHS gives up on is repeated once from scratch: a warm start can go
+        numerically wrong (a feasibility program near the least μ, where the squeeze that
+        balances grows without bound).
+
         Raises
         ------
         QualityError
-            When HiGHS refuses to run the model at all.
+            When HiGHS gives up on the program from scratch as well.
         """
         if self._highs.run() == highspy.HighsStatus.kError:
-            raise QualityError("HiGHS failed to solve a linear program of the quality measures")
+            self._highs.clearSolver()
+            if self._highs.run() == highspy.HighsStatus.kError:
+                raise QualityError("HiGHS failed to solve a linear program of the quality measures")
         if self._highs.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             return None
         x = np.asarray(self._highs.getSolution().col_value, dtype=np.float64)
         return x, float(self._highs.getObjectiveValue())
+
+    def row_duals(self) -> FloatArray:
+        """Dual values (m,) of the rows at the last optimal solve, in HiGHS' sign
+        convention for minimisation: <= 0 on a row held at its upper bound, >= 0 at its
+        lower bound."""
+        return np.asarray(self._highs.getSolution().row_dual, dtype=np.float64)
