@@ -75,20 +75,18 @@ def digit_frames(hand: Hand, abduction: ArrayLike) -> tuple[FloatArray, FloatArr
     """
     delta = np.asarray(abduction, dtype=float)[..., None]
     signs = hand.abduction_signs  # each +1, -1 or 0, so cos(s δ) and sin(s δ) follow from δ's
-    cos = np.where(signs != 0.0, np.cos(delta), 1.0)  # (..., D)
-    sin = signs * np.sin(delta)
-    pivots = np.array([d.pivot for d in hand.digits])
-    arm = np.array([d.base for d in hand.digits]) - pivots
-    u = np.array([d.direction for d in hand.digits])
-
-    def turn(v: FloatArray) -> FloatArray:
-        out = np.empty((*cos.shape, 3))
-        out[..., 0] = cos * v[:, 0] - sin * v[:, 1]
-        out[..., 1] = sin * v[:, 0] + cos * v[:, 1]
-        out[..., 2] = v[:, 2]
-        return out
-
-    return pivots + turn(arm), turn(u)
+    cos = np.where(signs != 0.0, np.cos(delta), 1.0)[..., None]  # (..., D, 1)
+    sin = (signs * np.sin(delta))[..., None]
+    # Rows: each digit's pivot, its base and its direction.
+    geometry = np.array([(d.pivot, d.base, d.direction) for d in hand.digits])
+    pivots = geometry[:, 0]
+    # The arm from pivot to base and the direction, turned together: (..., D, 2, 3).
+    v = np.stack([geometry[:, 1] - pivots, geometry[:, 2]], axis=1)
+    turned = np.empty((*cos.shape[:-1], 2, 3))
+    turned[..., 0] = cos * v[:, :, 0] - sin * v[:, :, 1]
+    turned[..., 1] = sin * v[:, :, 0] + cos * v[:, :, 1]
+    turned[..., 2] = v[:, :, 2]
+    return pivots + turned[..., 0, :], turned[..., 1, :]
 
 
 def forward_kinematics(hand: Hand, joints: ArrayLike, abduction: ArrayLike) -> FloatArray:
@@ -99,8 +97,11 @@ def forward_kinematics(hand: Hand, joints: ArrayLike, abduction: ArrayLike) -> F
     and the tip point last.
     """
     q = _check_joints(hand, joints)
-    delta = np.broadcast_to(np.asarray(abduction, dtype=float), q.shape[:-2])
-    bases, u = digit_frames(hand, delta)
+    delta = np.asarray(abduction, dtype=float)
+    # One abduction for all configurations: one set of frames, broadcast below.
+    bases, u = digit_frames(
+        hand, delta if delta.ndim == 0 else np.broadcast_to(delta, q.shape[:-2])
+    )
     theta = np.cumsum(q, axis=-1)
     lengths = hand.link_lengths
     zero = np.zeros((*q.shape[:-1], 1))

@@ -31,6 +31,7 @@ from preshape.planning.collision import (
     Sweep,
     clearance_at,
     first_contacts,
+    meets_object,
     touching_point,
 )
 from preshape.planning.fitting import Fit
@@ -241,21 +242,19 @@ def try_trajectory(
                 miss = None
         if miss is not None:
             return rejected(f"at the planned wrist pose the {role} {miss}")
-    erred = first_contacts(
+    # Under wrist error a trajectory must still meet the object (the paper: "intersect the
+    # object over the error range of wrist positions"), wherever on it.
+    erred = meets_object(
         hand,
         closing,
         poses,
         obstacles,
         samples=max(options.trajectory_samples // 2, 4),
-        bisections=0,  # whether each digit meets the object, not where
-        ground=False,
         slabs=None if slabs is None else slabs[1],
     )
-    # Under wrist error a trajectory must still meet the object (the paper: "intersect the
-    # object over the error range of wrist positions"), wherever on it.
     for p, offset in enumerate(box_offsets(wrist_error)[1:]):
         for role in ROLES:
-            if int(erred.feature[p, roles[role]]) == NOTHING:
+            if not erred[p, roles[role]]:
                 shown = ", ".join(f"{v * 1e3:+.0f}" for v in offset)
                 return rejected(
                     f"under a wrist error of ({shown}) mm (palm x, y, z) the {role} reaches its "

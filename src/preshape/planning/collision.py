@@ -181,20 +181,20 @@ def _slabs(
     points = obstacles.points[near_hand]
     index = np.flatnonzero(near_hand)
     palm = np.matmul(points[None] - t[:, None], R)  # (P, N, 3), palm frame
-    # In each digit's plane: off-plane ``off``, along the digit ``a``, along the normal ``h``.
-    off_all = np.matmul(palm, v.T) - np.sum(bases * v, axis=1)  # (P, N, D)
-    a_all = np.matmul(palm, u.T) - np.sum(bases * u, axis=1)
-    h_all = palm[..., 2:3] - bases[:, 2]
+    # In each digit's plane: off-plane ``off``, along the digit ``a``, along the normal ``h``;
+    # the off-plane test first, as it leaves few points to place in the plane.
     widest = np.maximum(hand.link_radii.max(axis=1), [d.tip_radius for d in hand.digits])
-    # Only points the digit can reach: within its length (plus radius) of its base.
-    length = hand.link_lengths.sum(axis=1) + widest + reach
-    near = np.abs(off_all) < widest + reach
-    near &= off_all**2 + a_all**2 + h_all**2 <= length**2
-    p, n, d = np.nonzero(near)
-    group = (p * hand.n_digits + d).astype(np.int64)
-    a = a_all[p, n, d]
-    h = h_all[p, n, d]
+    off_all = np.matmul(palm, v.T) - np.sum(bases * v, axis=1)  # (P, N, D)
+    p, n, d = np.nonzero(np.abs(off_all) < widest + reach)
     o = off_all[p, n, d]
+    at = palm[p, n]  # (M, 3)
+    a = (np.matmul(at, u.T) - np.sum(bases * u, axis=1))[np.arange(len(d)), d]
+    h = at[:, 2] - bases[d, 2]
+    # Only points the digit can reach: within its length (plus radius) of its base.
+    length = (hand.link_lengths.sum(axis=1) + widest + reach)[d]
+    near = o**2 + a**2 + h**2 <= length**2
+    p, n, d, o, a, h = p[near], n[near], d[near], o[near], a[near], h[near]
+    group = (p * hand.n_digits + d).astype(np.int64)
     # Points that fall in one cell of the digit's plane meet the digit together: keep the one
     # nearest the plane, which the links reach first.
     # One integer key per (group, cell), ordered as the (group, a, h) triples are.
@@ -206,12 +206,23 @@ def _slabs(
         key = (group * (int(ia.max()) + 1) + ia) * (int(ih.max()) + 1) + ih
     else:
         key = group
-    order = np.lexsort((np.abs(o), key))
-    sorted_keys = key[order]
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = sorted_keys[1:] != sorted_keys[:-1]
-    keep = np.sort(order[first])
+    keep = np.sort(_least_per_key(key, np.abs(o)))
     return Slabs(group=group[keep], index=index[n[keep]], a=a[keep], h=h[keep], off=o[keep])
+
+
+def _least_per_key(key: IntArray, value: FloatArray) -> IntArray:
+    """Index of the least ``value`` of each distinct ``key`` (the first such, on ties)."""
+    order = np.argsort(key, kind="stable")
+    sorted_keys, sorted_values = key[order], value[order]
+    start = np.ones(len(order), dtype=bool)
+    start[1:] = sorted_keys[1:] != sorted_keys[:-1]
+    run = np.cumsum(start) - 1
+    least = np.minimum.reduceat(sorted_values, np.flatnonzero(start)) if len(order) else value
+    candidate = np.flatnonzero(sorted_values == least[run])
+    first = np.ones(len(candidate), dtype=bool)
+    first[1:] = run[candidate][1:] != run[candidate][:-1]
+    chosen: IntArray = order[candidate[first]]
+    return chosen
 
 
 def point_slabs(hand: Hand, abduction: float, poses: ArrayLike, obstacles: Obstacles) -> Slabs:
@@ -241,25 +252,39 @@ def _radii(hand: Hand) -> FloatArray:
     return radii
 
 
-def _gaps(hand: Hand, slabs: Slabs, segments: FloatArray, digit: IntArray) -> FloatArray:
-    """Surface gap (m) of each entry to each link and the tip: ``(..., E, J + 1)``.
-
-    ``segments`` : (..., E, J + 1, 2), the plane points of each entry's digit.
-    """
-    a, h = segments[..., 0], segments[..., 1]
+def _segments(plane: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Link axes of digit poses ``plane`` (..., J + 1, 2): start a, start h, axis a, axis h,
+    each ``(..., J)`` metres."""
+    a, h = plane[..., 0], plane[..., 1]
     start_a, start_h = a[..., :-1], h[..., :-1]
-    axis_a, axis_h = a[..., 1:] - start_a, h[..., 1:] - start_h
-    pa = slabs.a[:, None] - start_a
-    ph = slabs.h[:, None] - start_h
+    return start_a, start_h, a[..., 1:] - start_a, h[..., 1:] - start_h
+
+
+def _gaps(
+    radii: FloatArray,
+    a: FloatArray,
+    h: FloatArray,
+    off: FloatArray,
+    axes: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+    tip: FloatArray,
+) -> FloatArray:
+    """Surface gap (m) of points to the links and the tip of one digit pose each: ``(..., J + 1)``.
+
+    ``a``, ``h``, ``off`` (...,) the points' in-plane and off-plane coordinates; ``axes``
+    the pose's link axes (:func:`_segments`, each (..., J)); ``tip`` (..., 2) its tip point;
+    ``radii`` (..., J + 1) its link and tip radii.
+    """
+    start_a, start_h, axis_a, axis_h = axes
+    pa = a[..., None] - start_a
+    ph = h[..., None] - start_h
     length2 = np.maximum(axis_a * axis_a + axis_h * axis_h, 1e-18)
     s = np.clip((pa * axis_a + ph * axis_h) / length2, 0.0, 1.0)
     da, dh = pa - s * axis_a, ph - s * axis_h
-    off2 = (slabs.off**2)[:, None]
     d2 = np.concatenate(
-        [da * da + dh * dh, ((slabs.a - a[..., -1]) ** 2 + (slabs.h - h[..., -1]) ** 2)[..., None]],
+        [da * da + dh * dh, ((a - tip[..., 0]) ** 2 + (h - tip[..., 1]) ** 2)[..., None]],
         axis=-1,
     )
-    gaps: FloatArray = np.sqrt(d2 + off2) - _radii(hand)[digit]
+    gaps: FloatArray = np.sqrt(d2 + (off**2)[..., None]) - radii
     return gaps
 
 
@@ -274,13 +299,18 @@ def _keep(slabs: Slabs, mask: BoolArray | IntArray) -> Slabs:
 
 
 def _ground_gap(
-    hand: Hand, poses: FloatArray, segments: FloatArray, abduction: float, ground_z: float
+    hand: Hand,
+    poses: FloatArray,
+    segments: FloatArray,
+    frames: tuple[FloatArray, FloatArray],
+    ground_z: float,
 ) -> FloatArray:
     """Gap (m) of each digit's links and tip to the ground: ``(P, ..., D)``.
 
-    ``segments`` : (P, ..., D, J + 1, 2) plane points per pose.
+    ``segments`` : (P, ..., D, J + 1, 2) plane points per pose; ``frames`` the digits' bases
+    and directions (:func:`digit_frames`).
     """
-    bases, u = digit_frames(hand, abduction)
+    bases, u = frames
     R, t = poses[:, :3, :3], poses[:, :3, 3]
     up = R[:, 2, :]  # world z of each palm axis, (P, 3)
     extra = (1,) * (segments.ndim - 4)
@@ -288,32 +318,130 @@ def _ground_gap(
     along = (up @ u.T).reshape(len(poses), *extra, -1, 1)
     normal = up[:, 2].reshape(len(poses), *extra, 1, 1)
     z = base_z + segments[..., 0] * along + segments[..., 1] * normal  # (P, ..., D, J + 1)
-    radii = hand.link_radii
-    link = np.minimum(z[..., :-1], z[..., 1:]) - radii
-    tip = z[..., -1] - np.array([d.tip_radius for d in hand.digits])
+    radii = _radii(hand)
+    link = np.minimum(z[..., :-1], z[..., 1:]) - radii[:, :-1]
+    tip = z[..., -1] - radii[:, -1]
     gap: FloatArray = np.minimum(link.min(axis=-1), tip)
     return gap
 
 
-def _box_distance(slabs: Slabs, plane: FloatArray, grow: FloatArray, digits: int) -> FloatArray:
-    """Distance (m) in its digit's plane from each entry to the box of that digit's plane
-    points ``plane`` (K, D, J + 1, 2) grown by ``grow`` (D, 1): ``(E,)``, 0 inside."""
-    low = plane.min(axis=(0, 2)) - grow  # (D, 2)
-    high = plane.max(axis=(0, 2)) + grow
-    d = slabs.group % digits
-    da = np.maximum(np.maximum(low[d, 0] - slabs.a, slabs.a - high[d, 0]), 0.0)
-    dh = np.maximum(np.maximum(low[d, 1] - slabs.h, slabs.h - high[d, 1]), 0.0)
+def _box_distance(a: FloatArray, h: FloatArray, low: FloatArray, high: FloatArray) -> FloatArray:
+    """Distance (m) in the digit's plane from points (a, h) to the boxes ``low``..``high``
+    (..., 2) broadcast against them: 0 inside."""
+    da = np.maximum(np.maximum(low[..., 0] - a, a - high[..., 0]), 0.0)
+    dh = np.maximum(np.maximum(low[..., 1] - h, h - high[..., 1]), 0.0)
     distance: FloatArray = np.hypot(da, dh)
     return distance
 
 
 def _group_any(values: BoolArray, group: IntArray, count: int) -> BoolArray:
-    """Whether any entry of each group is True: values ``(E, ...)`` → ``(count, ...)``."""
-    flat = values.reshape(len(values), int(np.prod(values.shape[1:]))).astype(np.float64)
-    sums = np.zeros((count, flat.shape[1]))
-    np.add.at(sums, group, flat)
-    out: BoolArray = (sums > 0).reshape((count, *values.shape[1:]))
+    """Whether any entry of each group is True: values ``(E, M)`` → ``(count, M)``."""
+    out = np.zeros((count, values.shape[1]), dtype=bool)
+    entry, column = np.nonzero(values)
+    out[group[entry], column] = True
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class _Swept:
+    """The coarse sweep of :func:`_sweep`: the slab entries the digits may meet, whether
+    each group (pose * D + digit) touches at each sample ``hits`` (G, K), and a lower bound
+    ``least`` (K, E) of each entry's gap (m) at each sample up to its group's first touch."""
+
+    slabs: Slabs
+    fractions: FloatArray
+    hits: BoolArray
+    least: FloatArray
+
+
+def _sweep(
+    hand: Hand,
+    trajectory: Trajectory,
+    T: FloatArray,
+    obstacles: Obstacles,
+    *,
+    samples: int,
+    ground: bool,
+    slabs: Slabs | None,
+    frames: tuple[FloatArray, FloatArray],
+) -> _Swept:
+    """Sample every digit's closing at ``samples`` fractions of its travel, at each pose."""
+    P, D = len(T), hand.n_digits
+    G = P * D
+    if slabs is None:
+        slabs = _slabs(hand, trajectory.abduction, T, obstacles, 0.0)
+    fractions = np.linspace(0.0, 1.0, samples)
+    plane = _plane_points(hand, trajectory.joints(fractions[:, None] * trajectory.travel))
+    # Only points inside the box a digit's pose (grown by its widest radius) spans can touch
+    # it: first the box of the whole sweep, then each sample's.
+    grow = _radii(hand).max(axis=1)[:, None]
+    low, high = plane.min(axis=2) - grow, plane.max(axis=2) + grow  # (K, D, 2)
+    inside = _box_distance(
+        slabs.a, slabs.h, low.min(axis=0)[slabs.group % D], high.max(axis=0)[slabs.group % D]
+    )
+    slabs = _keep(slabs, inside == 0.0)
+    digit = slabs.group % D
+    hits = np.zeros((G, samples), dtype=bool)
+    if ground:
+        ground_gaps = _ground_gap(
+            hand, T, np.broadcast_to(plane, (P, *plane.shape)), frames, obstacles.ground_z
+        )
+        hits |= np.transpose(ground_gaps <= 0.0, (0, 2, 1)).reshape(G, samples)
+    radii = _radii(hand)
+    axes = _segments(plane)  # (K, D, J) each
+    # Only a group's first touch matters: sweep the samples in chunks and drop the entries of
+    # groups that have touched; within a chunk, test only the (sample, entry) pairs inside
+    # that sample's box, whose distance bounds the gap of the others from below.
+    least = np.full((samples, len(digit)), np.inf)
+    pending = np.ones(len(digit), dtype=bool)
+    for begin in range(0, samples, _CHUNK):
+        pending &= ~hits[slabs.group, :begin].any(axis=1)
+        if not pending.any():
+            break
+        ks = np.arange(begin, min(begin + _CHUNK, samples))
+        entries = np.flatnonzero(pending)
+        d = digit[entries]
+        box = _box_distance(
+            slabs.a[entries], slabs.h[entries], low[ks][:, d], high[ks][:, d]
+        )  # (k, n)
+        least[ks[:, None], entries] = box
+        row, col = np.nonzero(box == 0.0)
+        k, e = ks[row], entries[col]
+        dk = digit[e]
+        gap = _gaps(
+            radii[dk],
+            slabs.a[e],
+            slabs.h[e],
+            slabs.off[e],
+            tuple(v[k, dk] for v in axes),  # type: ignore[arg-type]
+            plane[k, dk, -1],
+        ).min(axis=-1)
+        least[k, e] = gap
+        touch = gap <= 0.0
+        hits[slabs.group[e[touch]], k[touch]] = True
+    return _Swept(slabs=slabs, fractions=fractions, hits=hits, least=least)
+
+
+def meets_object(
+    hand: Hand,
+    trajectory: Trajectory,
+    poses: ArrayLike,
+    obstacles: Obstacles,
+    *,
+    samples: int,
+    slabs: Slabs | None = None,
+) -> BoolArray:
+    """Whether each digit, closing alone along ``trajectory`` at each wrist pose of ``poses``
+    (P, 4, 4), touches an object point at one of ``samples`` λ from 0 to its travel (the
+    ground ignored): ``(P, D)``. It is :func:`first_contacts` without the refinement, for
+    when only whether the object is met matters."""
+    T = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
+    frames = digit_frames(hand, trajectory.abduction)
+    swept = _sweep(
+        hand, trajectory, T, obstacles, samples=samples, ground=False, slabs=slabs, frames=frames
+    )
+    met: BoolArray = swept.hits.any(axis=1).reshape(len(T), hand.n_digits)
+    return met
 
 
 def first_contacts(
@@ -338,79 +466,57 @@ def first_contacts(
     T = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
     P, D = len(T), hand.n_digits
     G = P * D
-    if slabs is None:
-        slabs = _slabs(hand, trajectory.abduction, T, obstacles, 0.0)
-    fractions = np.linspace(0.0, 1.0, samples)
-    plane = _plane_points(hand, trajectory.joints(fractions[:, None] * trajectory.travel))
-    # Only points inside the box the digit sweeps (grown by its widest radius) can be met.
-    grow = _radii(hand).max(axis=1)[:, None]
-    slabs = _keep(slabs, _box_distance(slabs, plane, grow, D) == 0.0)
-    digit = slabs.group % D
-    hits = np.zeros((G, samples), dtype=bool)
-    if ground:
-        ground_gaps = _ground_gap(
-            hand,
-            T,
-            np.broadcast_to(plane, (P, *plane.shape)),
-            trajectory.abduction,
-            obstacles.ground_z,
-        )
-        hits |= np.transpose(ground_gaps <= 0.0, (0, 2, 1)).reshape(G, samples)
-    # Only a group's first touch matters: sweep the samples in chunks and drop the entries of
-    # groups that have touched.
-    least = np.full((samples, len(digit)), np.inf)  # (K, E) least gap of each entry
-    pending = np.ones(len(digit), dtype=bool)
-    for begin in range(0, samples, _CHUNK):
-        pending &= ~hits[slabs.group, :begin].any(axis=1)
-        if not pending.any():
-            break
-        chunk = slice(begin, begin + _CHUNK)
-        # Entries outside the box the digit sweeps in this chunk stay untouched; the distance
-        # to it bounds their gap from below.
-        outside = _box_distance(slabs, plane[chunk], grow, D)
-        least[chunk, pending] = outside[pending]
-        entries = np.flatnonzero(pending & (outside == 0.0))
-        gap = np.min(
-            _gaps(hand, _keep(slabs, entries), plane[chunk][:, digit[entries]], digit[entries]),
-            axis=-1,
-        )
-        least[chunk, entries] = gap
-        hits[:, chunk] |= _group_any((gap <= 0.0).T, slabs.group[entries], G)
+    frames = digit_frames(hand, trajectory.abduction)
+    swept = _sweep(
+        hand, trajectory, T, obstacles, samples=samples, ground=ground, slabs=slabs, frames=frames
+    )
+    slabs, fractions, hits = swept.slabs, swept.fractions, swept.hits
     met: BoolArray = np.asarray(hits.any(axis=1), dtype=bool)
     first = np.argmax(hits, axis=1)
     travel = np.tile(trajectory.travel, P)
     hi = np.where(met, fractions[first] * travel, travel)
     lo = np.where(met & (first > 0), fractions[np.maximum(first - 1, 0)] * travel, hi)
     # A point of a digit moves by at most sum_j |dq_j| times its distance from joint j, so an
-    # entry whose gap at ``lo`` exceeds that over [lo, hi] cannot touch there: refine without
-    # it. The entries touching at ``hi`` stay, so the touched point is the same.
+    # entry whose gap at ``lo`` exceeds ``rate`` (m per radian of λ) times hi − lo cannot
+    # touch in [lo, hi]: refine without it. The entries touching at ``hi`` stay, so the
+    # touched point is the same.
     beyond = np.cumsum(hand.link_lengths[:, ::-1], axis=1)[:, ::-1]  # (D, J)
-    reach = np.tile(beyond @ np.abs(trajectory.rates), P) * (hi - lo)  # (G,)
-    at_lo = least[np.maximum(first - 1, 0)[slabs.group], np.arange(len(digit))]
-    slabs = _keep(slabs, met[slabs.group] & (at_lo <= reach[slabs.group] + 1e-12))
-    digit = slabs.group % D
+    rate = np.tile(beyond @ np.abs(trajectory.rates), P)  # (G,)
+    at_lo = swept.least[np.maximum(first - 1, 0)[slabs.group], np.arange(len(slabs.group))]
+    slabs = _keep(slabs, met[slabs.group] & (at_lo <= (rate * (hi - lo))[slabs.group] + 1e-12))
     digits_of_group = np.tile(np.arange(D), P)
+    lengths = hand.link_lengths[digits_of_group]
+    radii = _radii(hand)
 
-    def gaps_at(values: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def gaps_at(values: FloatArray, entries: Slabs) -> tuple[FloatArray, FloatArray]:
         """Per-entry link gaps (M, E, J + 1) and per-group ground gaps (M, G) at λ ``values``
         (M, G): one λ per group in each of M rows."""
         M = len(values)
         q = trajectory.start[digits_of_group] + values[..., None] * trajectory.rates  # (M, G, J)
-        pts = _plane_points(hand, q, hand.link_lengths[digits_of_group])  # (M, G, J + 1, 2)
+        pts = _plane_points(hand, q, lengths)  # (M, G, J + 1, 2)
         per_pose = np.moveaxis(pts.reshape(M, P, D, *pts.shape[2:]), 1, 0)  # (P, M, D, ...)
-        ground_gap = _ground_gap(hand, T, per_pose, trajectory.abduction, obstacles.ground_z)
-        return _gaps(hand, slabs, pts[:, slabs.group], digit), np.moveaxis(
-            ground_gap, 0, 1
-        ).reshape(M, G)
+        ground_gap = _ground_gap(hand, T, per_pose, frames, obstacles.ground_z)
+        g = entries.group
+        gaps = _gaps(
+            radii[g % D],
+            entries.a,
+            entries.h,
+            entries.off,
+            tuple(v[:, g] for v in _segments(pts)),  # type: ignore[arg-type]
+            pts[:, g, -1],
+        )
+        return gaps, np.moveaxis(ground_gap, 0, 1).reshape(M, G)
 
     # Refine each first contact on sub-grids of its bracketing interval: a few evaluations of
-    # every group at once instead of one per halving.
+    # every group at once instead of one per halving, dropping after each the entries that
+    # cannot touch in the narrower interval.
     refine = met & (hi > lo)
     steps = np.linspace(0.0, 1.0, _SUBSAMPLES)[:, None]
     for _ in range(_rounds(bisections) if refine.any() else 0):
         values = lo + steps * (hi - lo)  # (M, G)
-        gaps, ground_gap = gaps_at(values)
-        inside = _group_any(np.moveaxis(gaps.min(axis=-1) <= 0.0, 0, 1), slabs.group, G)
+        gaps, ground_gap = gaps_at(values, slabs)
+        least = gaps.min(axis=-1)  # (M, E)
+        inside = _group_any((least <= 0.0).T, slabs.group, G)
         inside = inside | (ground_gap.T <= 0.0) if ground else inside  # (G, M)
         inside[:, -1] = True
         k = np.argmax(inside, axis=1)
@@ -418,7 +524,9 @@ def first_contacts(
         new_lo = values[np.maximum(k - 1, 0), np.arange(G)]
         hi = np.where(refine, new_hi, hi)
         lo = np.where(refine, np.where(k > 0, new_lo, new_hi), lo)
-    link_gaps, ground_gap = (v[0] for v in gaps_at(hi[None]))
+        at_lo = least[np.maximum(k - 1, 0)[slabs.group], np.arange(len(slabs.group))]
+        slabs = _keep(slabs, at_lo <= (rate * (hi - lo))[slabs.group] + 1e-12)
+    link_gaps, ground_gap = (v[0] for v in gaps_at(hi[None], slabs))
     gaps = link_gaps.min(axis=-1)
     feature = np.full(G, NOTHING, dtype=np.int64)
     point = np.full((G, 3), np.nan)
@@ -496,11 +604,15 @@ def palm_gap(hand: Hand, abduction: float, pose: ArrayLike, obstacles: Obstacles
     T = np.asarray(pose, dtype=float)
     bases, _ = digit_frames(hand, abduction)
     local = (obstacles.points - T[:3, 3]) @ T[:3, :3]
-    xy = local[:, :2]
     corners = bases[:, :2]
+    # Only points whose projection lies within the palm's circumcircle (about the corners'
+    # mean) grown by the widest radius can be over it.
+    centre = corners.mean(axis=0)
+    radius = float(np.max(np.linalg.norm(corners - centre, axis=1))) + float(hand.link_radii.max())
+    local = local[np.sum((local[:, :2] - centre) ** 2, axis=1) <= (radius * (1 + 1e-9)) ** 2]
+    xy = local[:, :2]
     inside = np.ones(len(xy), dtype=bool)
     nearest = np.full(len(xy), np.inf)
-    centre = corners.mean(axis=0)
     for i in range(len(corners)):
         a, b = corners[i], corners[(i + 1) % len(corners)]
         edge = b - a
