@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from preshape.hand import Hand, Trajectory, digit_frames, forward_kinematics
+from preshape.planning.grouping import first_per_key, least_per_key
 from preshape.planning.sets import FeatureLike, FloatArray
 
 IntArray = NDArray[np.int64]
@@ -93,12 +94,12 @@ def obstacles_from(
             normals.append(np.asarray(extra_normals, dtype=float).reshape(-1, 3))
         ids.append(np.full(len(extra), NO_FEATURE, dtype=np.int64))
     p, n, f = np.concatenate(points), np.concatenate(normals), np.concatenate(ids)
-    cells = np.floor(p / voxel).astype(np.int64)
-    cells -= cells.min(axis=0)
-    size = cells.max(axis=0) + 1
-    keys = (cells[:, 0] * size[1] + cells[:, 1]) * size[2] + cells[:, 2]
-    _, first = np.unique(keys, return_index=True)
-    first.sort()
+    # Per column: numpy reduces a short axis slowly.
+    cells = [np.floor(p[:, i] / voxel).astype(np.int64) for i in range(3)]
+    cells = [c - c.min() for c in cells]
+    size = [int(c.max()) + 1 for c in cells]
+    keys = (cells[0] * size[1] + cells[1]) * size[2] + cells[2]
+    first = np.sort(first_per_key(keys))
     p, n, f = p[first], n[first], f[first]
     if extra_points is not None and adopt > 0:
         p, n, f = _adopt(p, n, f, adopt)
@@ -177,7 +178,8 @@ def _slabs(
     centre = t.mean(axis=0)
     spread = float(np.max(np.linalg.norm(t - centre, axis=1)))
     offset = obstacles.points - centre
-    near_hand = np.sum(offset * offset, axis=1) <= (arm + spread) ** 2
+    x, y, z = offset[:, 0], offset[:, 1], offset[:, 2]
+    near_hand = x * x + y * y + z * z <= (arm + spread) ** 2
     points = obstacles.points[near_hand]
     index = np.flatnonzero(near_hand)
     palm = np.matmul(points[None] - t[:, None], R)  # (P, N, 3), palm frame
@@ -206,23 +208,8 @@ def _slabs(
         key = (group * (int(ia.max()) + 1) + ia) * (int(ih.max()) + 1) + ih
     else:
         key = group
-    keep = np.sort(_least_per_key(key, np.abs(o)))
+    keep = np.sort(least_per_key(key, np.abs(o)))
     return Slabs(group=group[keep], index=index[n[keep]], a=a[keep], h=h[keep], off=o[keep])
-
-
-def _least_per_key(key: IntArray, value: FloatArray) -> IntArray:
-    """Index of the least ``value`` of each distinct ``key`` (the first such, on ties)."""
-    order = np.argsort(key, kind="stable")
-    sorted_keys, sorted_values = key[order], value[order]
-    start = np.ones(len(order), dtype=bool)
-    start[1:] = sorted_keys[1:] != sorted_keys[:-1]
-    run = np.cumsum(start) - 1
-    least = np.minimum.reduceat(sorted_values, np.flatnonzero(start)) if len(order) else value
-    candidate = np.flatnonzero(sorted_values == least[run])
-    first = np.ones(len(candidate), dtype=bool)
-    first[1:] = run[candidate][1:] != run[candidate][:-1]
-    chosen: IntArray = order[candidate[first]]
-    return chosen
 
 
 def point_slabs(hand: Hand, abduction: float, poses: ArrayLike, obstacles: Obstacles) -> Slabs:
@@ -286,6 +273,15 @@ def _gaps(
     )
     gaps: FloatArray = np.sqrt(d2 + (off**2)[..., None]) - radii
     return gaps
+
+
+def _least(gaps: FloatArray) -> FloatArray:
+    """The least of the last axis (a few links and the tip): ``(..., J + 1)`` → ``(...)``,
+    column by column, as numpy reduces a short axis slowly."""
+    least: FloatArray = gaps[..., 0]
+    for j in range(1, gaps.shape[-1]):
+        least = np.minimum(least, gaps[..., j])
+    return least
 
 
 def _keep(slabs: Slabs, mask: BoolArray | IntArray) -> Slabs:
@@ -364,8 +360,14 @@ def _sweep(
     ground: bool,
     slabs: Slabs | None,
     frames: tuple[FloatArray, FloatArray],
+    any_touch: bool = False,
 ) -> _Swept:
-    """Sample every digit's closing at ``samples`` fractions of its travel, at each pose."""
+    """Sample every digit's closing at ``samples`` fractions of its travel, at each pose.
+
+    With ``any_touch`` only whether a group touches at some sample matters, not the first:
+    the samples are swept from the end of the travel, where the closed digits meet the object
+    most often, and ``hits`` holds the touches found until every group had one.
+    """
     P, D = len(T), hand.n_digits
     G = P * D
     if slabs is None:
@@ -394,8 +396,10 @@ def _sweep(
     # that sample's box, whose distance bounds the gap of the others from below.
     least = np.full((samples, len(digit)), np.inf)
     pending = np.ones(len(digit), dtype=bool)
-    for begin in range(0, samples, _CHUNK):
-        pending &= ~hits[slabs.group, :begin].any(axis=1)
+    begins = range(0, samples, _CHUNK)
+    for begin in reversed(begins) if any_touch else begins:
+        touched = hits if any_touch else hits[:, :begin]
+        pending &= ~touched.any(axis=1)[slabs.group]
         if not pending.any():
             break
         ks = np.arange(begin, min(begin + _CHUNK, samples))
@@ -415,7 +419,8 @@ def _sweep(
             slabs.off[e],
             tuple(v[k, dk] for v in axes),  # type: ignore[arg-type]
             plane[k, dk, -1],
-        ).min(axis=-1)
+        )
+        gap = _least(gap)
         least[k, e] = gap
         touch = gap <= 0.0
         hits[slabs.group[e[touch]], k[touch]] = True
@@ -438,7 +443,15 @@ def meets_object(
     T = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
     frames = digit_frames(hand, trajectory.abduction)
     swept = _sweep(
-        hand, trajectory, T, obstacles, samples=samples, ground=False, slabs=slabs, frames=frames
+        hand,
+        trajectory,
+        T,
+        obstacles,
+        samples=samples,
+        ground=False,
+        slabs=slabs,
+        frames=frames,
+        any_touch=True,
     )
     met: BoolArray = swept.hits.any(axis=1).reshape(len(T), hand.n_digits)
     return met
@@ -515,7 +528,7 @@ def first_contacts(
     for _ in range(_rounds(bisections) if refine.any() else 0):
         values = lo + steps * (hi - lo)  # (M, G)
         gaps, ground_gap = gaps_at(values, slabs)
-        least = gaps.min(axis=-1)  # (M, E)
+        least = _least(gaps)  # (M, E)
         inside = _group_any((least <= 0.0).T, slabs.group, G)
         inside = inside | (ground_gap.T <= 0.0) if ground else inside  # (G, M)
         inside[:, -1] = True
@@ -527,7 +540,7 @@ def first_contacts(
         at_lo = least[np.maximum(k - 1, 0)[slabs.group], np.arange(len(slabs.group))]
         slabs = _keep(slabs, at_lo <= (rate * (hi - lo))[slabs.group] + 1e-12)
     link_gaps, ground_gap = (v[0] for v in gaps_at(hi[None], slabs))
-    gaps = link_gaps.min(axis=-1)
+    gaps = _least(link_gaps)
     feature = np.full(G, NOTHING, dtype=np.int64)
     point = np.full((G, 3), np.nan)
     normal = np.full((G, 3), np.nan)
@@ -577,13 +590,34 @@ def clearance_at(
     def gaps(joints: ArrayLike) -> tuple[FloatArray, FloatArray]:
         chain = forward_kinematics(hand, np.asarray(joints, dtype=float), abduction)
         world = chain @ T[:3, :3].T + T[:3, 3]  # (S, D, J + 1, 3)
-        start, end = world[..., :-1, None, :], world[..., 1:, None, :]
-        axis = start + s * (end - start)  # (S, D, J, count, 3)
-        distance, _ = tree.query(axis.reshape(-1, 3), distance_upper_bound=bound)
-        link = distance.reshape(axis.shape[:-1]) - radii[:, :-1, None]
-        tip = tree.query(world[..., -1, :].reshape(-1, 3), distance_upper_bound=bound)[0]
-        tip_gap = tip.reshape(world.shape[:-2]) - radii[:, -1]
-        obj = np.minimum(link.min(axis=(1, 2, 3)), tip_gap.min(axis=1))
+        S = len(world)
+        start, end = world[:, :, :-1], world[:, :, 1:]  # (S, D, J, 3)
+        # A link that a trajectory does not move (DISTAL's proximal one) is the same in every
+        # configuration: query it once.
+        still = np.all((start == start[:1]) & (end == end[:1]), axis=(0, 3))  # (D, J)
+        moving = np.nonzero(~still)
+        fixed = np.nonzero(still)
+        axis_moving = start[:, *moving, None] + s * (
+            end[:, *moving, None] - start[:, *moving, None]
+        )
+        axis_fixed = start[0, *fixed, None] + s * (end[0, *fixed, None] - start[0, *fixed, None])
+        tips = world[:, :, -1]  # (S, D, 3)
+        queries = np.concatenate(
+            [axis_moving.reshape(-1, 3), axis_fixed.reshape(-1, 3), tips.reshape(-1, 3)]
+        )
+        distance, _ = tree.query(queries, distance_upper_bound=bound)
+        split = [axis_moving.size // 3, axis_moving.size // 3 + axis_fixed.size // 3]
+        at_moving, at_fixed, at_tips = np.split(distance, split)
+        link_moving = at_moving.reshape(axis_moving.shape[:-1]) - radii[:, :-1][*moving, None]
+        link_fixed = at_fixed.reshape(axis_fixed.shape[:-1]) - radii[:, :-1][*fixed, None]
+        tip_gap = at_tips.reshape(S, -1) - radii[:, -1]
+        obj = np.minimum(
+            np.minimum(
+                link_moving.reshape(S, -1).min(axis=1, initial=np.inf),
+                link_fixed.min(initial=np.inf),
+            ),
+            tip_gap.min(axis=1),
+        )
         z = world[..., 2] - obstacles.ground_z
         ground = np.minimum(
             (np.minimum(z[..., :-1], z[..., 1:]) - radii[:, :-1]).min(axis=(1, 2)),
@@ -647,9 +681,11 @@ def touching_point(
     # A point outside the digit's box grown by its radius and _NEAR is more than _NEAR from
     # its surface: when a point inside is within _NEAR, the outside ones need no test.
     grow = float(max(hand.link_radii[digit].max(), hand.digits[digit].tip_radius)) + _NEAR
-    inside = np.flatnonzero(
-        np.all((p >= world.min(axis=0) - grow) & (p <= world.max(axis=0) + grow), axis=1)
-    )
+    low, high = world.min(axis=0) - grow, world.max(axis=0) + grow
+    box = np.ones(len(p), dtype=bool)
+    for i in range(3):  # per column: numpy reduces a short axis slowly
+        box &= (p[:, i] >= low[i]) & (p[:, i] <= high[i])
+    inside = np.flatnonzero(box)
     gap = _surface_gaps(hand, world, digit, p[inside])
     if not len(inside) or float(gap.min()) > _NEAR:
         inside, gap = np.arange(len(p)), _surface_gaps(hand, world, digit, p)

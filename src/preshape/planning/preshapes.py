@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from preshape.hand import Hand, Preshape, joints_from_free, last_link_angle, task_deviation
+from preshape.planning.grouping import least_per_key
 from preshape.planning.sets import FloatArray
 
 _BIN = 2.5e-4  # metres of radial offset per table bin
@@ -81,15 +82,30 @@ def _deviation(table: PreshapeTable, free: FloatArray) -> float:
 
 def radial_offset(hand: Hand, q: FloatArray) -> FloatArray:
     """Mean radial tip offset (m) of shared joints ``(..., n_joints)``: ``(...)``."""
-    theta = np.cumsum(q, axis=-1)[..., None, :]
-    r: FloatArray = np.mean(np.sum(hand.link_lengths * np.cos(theta), axis=-1), axis=-1)
+    # Sums over the joints and digits spelt out in numpy's order: it reduces a short axis
+    # slowly.
+    theta = q[..., 0]
+    cosines = [np.cos(theta)]
+    for j in range(1, q.shape[-1]):
+        theta = theta + q[..., j]
+        cosines.append(np.cos(theta))
+    lengths = hand.link_lengths
+    total = np.zeros(q.shape[:-1])
+    for row in lengths:
+        reach = row[0] * cosines[0]
+        for j in range(1, len(row)):
+            reach = reach + row[j] * cosines[j]
+        total = total + reach
+    r: FloatArray = total / len(lengths)
     return r
 
 
 def feasible(hand: Hand, q: FloatArray) -> NDArray[np.bool_]:
     """Whether shared joints ``(..., n_joints)`` are inside the limits with θ_last ≥ π/2."""
-    inside = np.all((q >= hand.lower - _FEASIBLE_TOL) & (q <= hand.upper + _FEASIBLE_TOL), axis=-1)
-    ok: NDArray[np.bool_] = inside & (last_link_angle(q) >= 0.5 * math.pi - _FEASIBLE_TOL)
+    lower, upper = hand.lower - _FEASIBLE_TOL, hand.upper + _FEASIBLE_TOL
+    ok: NDArray[np.bool_] = last_link_angle(q) >= 0.5 * math.pi - _FEASIBLE_TOL
+    for j in range(q.shape[-1]):
+        ok = ok & (q[..., j] >= lower[j]) & (q[..., j] <= upper[j])
     return ok
 
 
@@ -106,10 +122,7 @@ def preshape_table(hand: Hand, task: Preshape | str, *, grid: int = 161) -> Pres
     offsets = radial_offset(hand, q)
     deviation = task_deviation(hand, preshape, q)
     bins = np.floor(offsets / _BIN).astype(np.int64)
-    order = np.lexsort((deviation, bins))
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = bins[order][1:] != bins[order][:-1]
-    best = order[first]
+    best = least_per_key(bins, deviation)
     return PreshapeTable(
         hand=hand,
         task=preshape,
