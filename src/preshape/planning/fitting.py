@@ -104,10 +104,15 @@ def choose_height(
     for i, f in enumerate(features):
         z = np.asarray(f.points)[:, 2]
         tilt = np.abs(np.arcsin(np.clip(np.asarray(f.normals)[:, 2], -1.0, 1.0)))
-        near = np.abs(z[None, :] - heights[:, None]) <= options.slab
-        counts = near.sum(axis=1)
+        # The points within the slab of a height are a run of the points sorted by height:
+        # count and sum them by the run's ends.
+        order = np.argsort(z)
+        z, tilt = z[order], tilt[order]
+        begin, end = _slab_runs(z, heights, options.slab)
+        counts = end - begin
+        total = np.concatenate([[0.0], np.cumsum(tilt)])
         valid &= counts >= _MIN_CUT_POINTS
-        costs[i] = (near * tilt).sum(axis=1) / np.maximum(counts, 1)
+        costs[i] = (total[end] - total[begin]) / np.maximum(counts, 1)
     if not valid.any():
         return None
     middle = 0.5 * (low + high)
@@ -121,6 +126,31 @@ def choose_height(
     # Heights within a hundredth of a degree of the best are one: take the most central.
     ties = score <= score.min() + 1e-4
     return float(heights[np.flatnonzero(ties)[np.argmin(np.abs(heights[ties] - middle))]])
+
+
+def _slab_runs(
+    z: FloatArray, heights: FloatArray, slab: float
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """For each height, the run ``begin:end`` of the sorted ``z`` (N,) with
+    ``|z - height| <= slab``, the test evaluated as written (the run's ends found by bisection
+    are moved over a group of equal ``z`` where rounding puts it on the other side)."""
+    n = len(z)
+
+    def at(k: NDArray[np.intp]) -> FloatArray:
+        value: FloatArray = z[np.clip(k, 0, n - 1)] - heights
+        return value
+
+    begin = np.searchsorted(z, heights - slab, side="left")
+    below = (begin > 0) & (at(begin - 1) >= -slab)
+    above = (begin < n) & ~(at(begin) >= -slab)
+    begin = np.where(below, np.searchsorted(z, z[np.maximum(begin - 1, 0)], side="left"), begin)
+    begin = np.where(above, np.searchsorted(z, z[np.minimum(begin, n - 1)], side="right"), begin)
+    end = np.searchsorted(z, heights + slab, side="right")
+    below = (end > 0) & (at(end - 1) > slab)
+    above = (end < n) & ~(at(end) > slab)
+    end = np.where(below, np.searchsorted(z, z[np.maximum(end - 1, 0)], side="left"), end)
+    end = np.where(above, np.searchsorted(z, z[np.minimum(end, n - 1)], side="right"), end)
+    return begin, np.maximum(end, begin)
 
 
 def _cut(feature: FeatureLike, height: float, tip_radius: float, options: PlanOptions) -> _Cut:

@@ -10,6 +10,7 @@ where that is reachable.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -110,8 +111,17 @@ def feasible(hand: Hand, q: FloatArray) -> NDArray[np.bool_]:
 
 
 def preshape_table(hand: Hand, task: Preshape | str, *, grid: int = 161) -> PreshapeTable:
-    """Tabulate the ``task`` preshape of ``hand`` on ``grid`` samples per free joint."""
-    preshape = Preshape.parse(task)
+    """Tabulate the ``task`` preshape of ``hand`` on ``grid`` samples per free joint.
+
+    A table depends only on its (immutable) hand, task and grid, and every plan of a hand
+    asks for the same ones, so the last few made are kept and handed out again; their arrays
+    are read-only.
+    """
+    return _table(hand, Preshape.parse(task), grid)
+
+
+@functools.lru_cache(maxsize=16)
+def _table(hand: Hand, preshape: Preshape, grid: int) -> PreshapeTable:
     free = list(hand.free_joints)
     count = grid if len(free) > 1 else grid * 25
     axes = [np.linspace(hand.lower[i], hand.upper[i], count) for i in free]
@@ -123,12 +133,15 @@ def preshape_table(hand: Hand, task: Preshape | str, *, grid: int = 161) -> Pres
     deviation = task_deviation(hand, preshape, q)
     bins = np.floor(offsets / _BIN).astype(np.int64)
     best = least_per_key(bins, deviation)
+    arrays = mesh[best], offsets[best], deviation[best]
+    for array in arrays:
+        array.setflags(write=False)
     return PreshapeTable(
         hand=hand,
         task=preshape,
-        free=mesh[best],
-        offsets=offsets[best],
-        deviation=deviation[best],
+        free=arrays[0],
+        offsets=arrays[1],
+        deviation=arrays[2],
         minimum=float(offsets.min()),
         maximum=float(offsets.max()),
     )
