@@ -154,18 +154,37 @@ def try_trajectory(
         ok: NDArray[np.bool_] = (obj >= need) & (ground >= options.ground_clearance)
         return ok
 
+    # As the opening changes by d, no point of a link moves more than ``speed`` * |d| (each
+    # moving joint turns by its rate times d, and a point is at most the rest of the digit
+    # from it), so neither gap changes more: an opening that misses a clearance by some margin
+    # rules out the openings within margin / speed of it.
+    beyond = np.cumsum(hand.link_lengths[:, ::-1], axis=1)[:, ::-1]  # (D, J)
+    speed = float(np.max(beyond @ np.abs(rates)))
+
     def first_clear(amount: FloatArray) -> tuple[int, FloatArray, FloatArray]:
-        """The index of the first opening of ``amount`` that clears (−1 if none), trying a
-        few at a time, and the gaps of those tried (of all when none clears)."""
-        objs, grounds = [], []
-        for begin in range(0, len(amount), _OPEN_CHUNK):
-            obj_tried, ground_tried = gaps(amount[begin : begin + _OPEN_CHUNK])
-            objs.append(obj_tried)
-            grounds.append(ground_tried)
-            ok = clear(obj_tried, ground_tried)
+        """The index of the first opening of ``amount`` that clears (−1 if none) and the
+        gaps of the openings measured (NaN for the others). A few are tried at a time, the
+        first ones not yet ruled out. When none clears, the openings that may come nearest
+        to clearing are all measured."""
+        obj, ground = np.full(len(amount), np.nan), np.full(len(amount), np.nan)
+        open_ = np.ones(len(amount), dtype=bool)  # not yet measured nor ruled out
+        bound = np.full(len(amount), np.inf)  # the most by which each could clear
+        while open_.any():
+            tried = np.flatnonzero(open_)[:_OPEN_CHUNK]
+            obj[tried], ground[tried] = gaps(amount[tried])
+            open_[tried] = False
+            ok = clear(obj[tried], ground[tried])
             if ok.any():
-                return begin + int(np.argmax(ok)), np.concatenate(objs), np.concatenate(grounds)
-        return -1, np.concatenate(objs), np.concatenate(grounds)
+                return int(tried[np.argmax(ok)]), obj, ground
+            margin = np.minimum(obj[tried] - need, ground[tried] - options.ground_clearance)
+            step = speed * np.abs(amount[:, None] - amount[tried])
+            bound = np.minimum(bound, (margin + step * (1.0 + 1e-9)).min(axis=1))
+            open_ &= bound >= 0.0
+        best = np.nanmax(np.minimum(obj - need, ground - options.ground_clearance))
+        left = np.isnan(obj) & (bound >= best)
+        if left.any():
+            obj[left], ground[left] = gaps(amount[left])
+        return -1, obj, ground
 
     def rejected(reason: str, actual: FloatArray = nan3) -> TrajectoryOutcome:
         total = float(np.sqrt(np.sum(actual**2))) if np.all(np.isfinite(actual)) else math.nan
@@ -196,7 +215,7 @@ def try_trajectory(
     first, obj, ground = first_clear(amounts)
     if first < 0:
         # Opened as far as the joints go, how far would it close, and what stops it opening?
-        worst = int(np.argmax(np.minimum(obj - need, ground - options.ground_clearance)))
+        worst = int(np.nanargmax(np.minimum(obj - need, ground - options.ground_clearance)))
         widest = q0 - amounts[worst] * rates
         reach, actual = close_at_plan(trajectory(hand, kind, widest, abduction=delta))
         if np.any(np.isin(reach.feature[0], (NOTHING, GROUND))):

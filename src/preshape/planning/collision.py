@@ -182,10 +182,21 @@ def _slabs(
     near_hand = x * x + y * y + z * z <= (arm + spread) ** 2
     points = obstacles.points[near_hand]
     index = np.flatnonzero(near_hand)
+    widest = np.maximum(hand.link_radii.max(axis=1), [d.tip_radius for d in hand.digits])
+    if len(poses) > 1 and np.all(R[:1] == R):
+        # Poses apart by a shift only (the wrist error box): a point can be in a digit's slab
+        # at some pose only if it is within the slab grown by the largest shift across it at
+        # the first pose. Keep those points alone for the test at every pose.
+        across = np.abs((t - t[0]) @ R[0] @ v.T).max(axis=0)  # (D,)
+        off_first = ((points - t[0]) @ R[0]) @ v.T - np.sum(bases * v, axis=1)  # (N, D)
+        maybe = np.abs(off_first) < widest + reach + across + 1e-9
+        keep = maybe[:, 0]
+        for d in range(1, len(bases)):
+            keep = keep | maybe[:, d]
+        points, index = points[keep], index[keep]
     palm = np.matmul(points[None] - t[:, None], R)  # (P, N, 3), palm frame
     # In each digit's plane: off-plane ``off``, along the digit ``a``, along the normal ``h``;
     # the off-plane test first, as it leaves few points to place in the plane.
-    widest = np.maximum(hand.link_radii.max(axis=1), [d.tip_radius for d in hand.digits])
     off_all = np.matmul(palm, v.T) - np.sum(bases * v, axis=1)  # (P, N, D)
     p, n, d = np.nonzero(np.abs(off_all) < widest + reach)
     o = off_all[p, n, d]
@@ -699,7 +710,15 @@ def _surface_gaps(hand: Hand, world: FloatArray, digit: int, p: FloatArray) -> F
     start, axis = world[:-1], world[1:] - world[:-1]
     rel = p[:, None, :] - start[None]
     s = np.clip(np.einsum("njk,jk->nj", rel, axis) / np.einsum("jk,jk->j", axis, axis), 0.0, 1.0)
-    link = np.linalg.norm(rel - s[..., None] * axis, axis=-1) - hand.link_radii[digit]
-    tip = np.linalg.norm(p - world[-1], axis=-1) - hand.digits[digit].tip_radius
-    gap: FloatArray = np.minimum(link.min(axis=1), tip)
+    link = _length(rel - s[..., None] * axis) - hand.link_radii[digit]
+    tip = _length(p - world[-1]) - hand.digits[digit].tip_radius
+    gap: FloatArray = np.minimum(_least(link), tip)
     return gap
+
+
+def _length(v: FloatArray) -> FloatArray:
+    """Euclidean length of 3-vectors ``(..., 3)`` → ``(...)``, as ``np.linalg.norm`` gives it,
+    from the components (numpy reduces a short axis slowly)."""
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    length: FloatArray = np.sqrt(x * x + y * y + z * z)
+    return length
