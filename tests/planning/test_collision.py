@@ -8,13 +8,16 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from preshape.hand import forward_kinematics, load_hand, trajectory
+from preshape.planning.closure import error_poses
 from preshape.planning.collision import (
     GROUND,
     NOTHING,
     Obstacles,
     clearance_at,
     first_contacts,
+    meets_object,
     palm_gap,
+    point_slabs,
 )
 
 PAPER = load_hand("paper")
@@ -153,3 +156,74 @@ def test_palm_gap_sees_points_over_the_palm_only() -> None:
     assert palm_gap(PAPER, 0.0, np.eye(4), obstacles) == pytest.approx(0.012)
     away = Obstacles(over[1:], np.zeros((1, 3)), np.array([0]))
     assert palm_gap(PAPER, 0.0, np.eye(4), away) == math.inf
+
+
+def _met_both_ways(kind: str, centre: tuple[float, float, float], radius: float) -> np.ndarray:
+    """Whether each digit meets a ball at each corner of a ±10 mm box, by the check and by
+    the first contacts (which must agree): (8, D)."""
+    ball = _ball(np.array(centre), radius, count=600)
+    closing = trajectory(PAPER, kind, np.zeros(3), abduction=0.0)
+    poses = error_poses(np.eye(4), np.array([0.01, 0.01, 0.01]))
+    slabs = point_slabs(PAPER, 0.0, poses, ball)
+    met = meets_object(PAPER, closing, poses, ball, samples=12, slabs=slabs)
+    sweep = first_contacts(
+        PAPER, closing, poses, ball, samples=12, bisections=0, ground=False, slabs=slabs
+    )
+    np.testing.assert_array_equal(met, sweep.feature != NOTHING)
+    return met
+
+
+@settings(deadline=None, derandomize=True, max_examples=6)
+@given(
+    st.sampled_from(["proximal", "distal"]),
+    st.floats(-0.03, 0.03),
+    st.floats(0.03, 0.07),
+    st.floats(0.006, 0.02),
+)
+def test_meeting_the_object_under_wrist_error_agrees_with_the_first_contacts(
+    kind: str, x: float, z: float, radius: float
+) -> None:
+    # Swept from the closed end, the check must still find a touch wherever the digit
+    # touches at some sample, and none where it touches nowhere.
+    _met_both_ways(kind, (x, 0.0, z), radius)
+
+
+def test_a_ball_off_the_palm_centre_is_met_at_some_corners_only() -> None:
+    # Proximal closing on a 20 mm ball 50 mm over the palm centre: the digits reach it from
+    # some corners of the box and not from others, so both outcomes are checked.
+    met = _met_both_ways("proximal", (0.0, 0.0, 0.05), 0.02)
+    assert met.any()
+    assert not met.all()
+
+
+def test_the_slabs_of_shifted_poses_are_those_of_each_pose_alone() -> None:
+    # The shifted poses share their points' first test; each pose's slab must not lose one.
+    ball = _ball(np.array([0.01, 0.0, 0.05]), 0.02, count=800)
+    T = np.eye(4)
+    T[:3, :3] = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    poses = error_poses(T, np.array([0.01, 0.01, 0.01]))
+    together = point_slabs(PAPER, 0.2, poses, ball)
+    D = PAPER.n_digits
+    for p, pose in enumerate(poses):
+        alone = point_slabs(PAPER, 0.2, pose, ball)
+        mine = together.group // D == p
+        np.testing.assert_array_equal(together.index[mine], alone.index)
+        np.testing.assert_array_equal(together.group[mine] % D, alone.group)
+        np.testing.assert_array_equal(together.off[mine], alone.off)
+
+
+def test_clearance_of_a_trajectory_that_holds_a_link_still_matches_one_at_a_time() -> None:
+    # DISTAL keeps the proximal links still, measured once for all the openings: each
+    # opening's gaps must be what it gives alone.
+    ball = _ball(np.array([0.02, 0.0, 0.07]), 0.02, count=800)
+    start = np.array([0.4, 0.9, 0.6])
+    closing = trajectory(PAPER, "distal", start, abduction=0.1)
+    lam = np.linspace(0.0, 0.8, 5)
+    joints = closing.joints(lam[:, None] * np.ones(PAPER.n_digits))
+    gaps = clearance_at(PAPER, 0.1, np.eye(4), ball, reach=0.03)
+    obj, ground = gaps(joints)
+    for i in range(len(lam)):
+        alone_obj, alone_ground = gaps(joints[i : i + 1])
+        assert obj[i] == alone_obj[0]
+        assert ground[i] == alone_ground[0]
+    assert np.ptp(obj) > 1e-3  # the openings differ, so the moving links were measured

@@ -2,6 +2,7 @@
 
 import math
 from collections.abc import Callable
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -148,3 +149,63 @@ def test_without_abduction_the_fingers_miss_a_narrow_face(exact: Exact) -> None:
     )
     assert not fit
     assert "abduction held at 0.0 deg" in fit.reason
+
+
+def _height_by_every_point(
+    features: list[Any], thumb: int, low: float, high: float, options: PlanOptions
+) -> float | None:
+    """Step 4 written out over every (height, point) pair, for comparison."""
+    count = max(math.floor((high - low) / options.height_step) + 1, 1)
+    heights = np.linspace(low, high, count) if count > 1 else np.array([0.5 * (low + high)])
+    costs, valid = [], np.ones(len(heights), dtype=bool)
+    for f in features:
+        tilt = np.abs(np.arcsin(np.clip(f.normals[:, 2], -1.0, 1.0)))
+        near = np.abs(f.points[None, :, 2] - heights[:, None]) <= options.slab
+        valid &= near.sum(axis=1) >= 3
+        costs.append((near * tilt).sum(axis=1) / np.maximum(near.sum(axis=1), 1))
+    if not valid.any():
+        return None
+    fingers = [i for i in range(len(features)) if i != thumb]
+    score = np.where(valid, costs[thumb] + np.mean([costs[i] for i in fingers], axis=0), np.inf)
+    ties = score <= score.min() + 1e-4
+    middle = 0.5 * (low + high)
+    return float(heights[np.flatnonzero(ties)[np.argmin(np.abs(heights[ties] - middle))]])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_chosen_height_is_the_one_every_point_gives(seed: int) -> None:
+    # Depths quantised as a striper's are (many points share a height, some right on a slab's
+    # edge): counting points by runs of the sorted heights must agree with testing each one.
+    rng = np.random.default_rng(seed)
+    features = []
+    for i in range(3):
+        n = int(rng.integers(20, 400))
+        z = np.round(rng.uniform(0.0, 0.05, n) / 2.5e-4) * 2.5e-4
+        xy = rng.normal(size=(n, 2))
+        tilt = rng.uniform(-0.6, 0.6, n)
+        normals = np.column_stack([xy / np.linalg.norm(xy, axis=1, keepdims=True), tilt])
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        points = np.column_stack([rng.normal(size=(n, 2)) * 0.01, z])
+        features.append(SimpleNamespace(id=i, kind="sphere", points=points, normals=normals))
+    low, high = 0.004, 0.046
+    assert choose_height(features, 0, low, high, options=OPTIONS) == _height_by_every_point(
+        features, 0, low, high, OPTIONS
+    )
+
+
+def test_a_point_rounding_puts_outside_the_slab_does_not_count() -> None:
+    # 6.5 mm is 1.5 mm above 5 mm, but as floats |z - h| comes out just over the 1.5 mm slab
+    # while z is not over h + slab: the test as written says outside, so at 5 mm this
+    # feature is cut in two points only, too few for a cut curve.
+    z = np.array([0.005, 0.005, 0.006500000000000001])
+    assert abs(z[2] - 0.005) > OPTIONS.slab
+    assert z[2] <= 0.005 + OPTIONS.slab
+    normals = np.tile([1.0, 0.0, 0.0], (3, 1))
+    feature = SimpleNamespace(
+        id=0, kind="plane", points=np.column_stack([z, z, z]), normals=normals
+    )
+    assert choose_height([feature], 0, 0.005, 0.005, options=OPTIONS) is None
+    grown = SimpleNamespace(
+        id=0, kind="plane", points=np.column_stack([z, z, z - 1e-4]), normals=normals
+    )
+    assert choose_height([grown], 0, 0.005, 0.005, options=OPTIONS) == 0.005
