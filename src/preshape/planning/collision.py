@@ -37,7 +37,7 @@ NOTHING = -3
 _SUBSAMPLES = 16  # evaluations per refinement round of a first contact
 _AXIS_STEP = 3e-3  # metres between the points of a link's axis in clearance queries
 _NEAR = 3e-3  # metres: the touching point is first looked for this close to a digit
-_CHUNK = 6  # trajectory samples swept at once before the groups that touched are dropped
+_CHUNK = 4  # trajectory samples swept at once before the groups that touched are dropped
 
 
 def _rounds(bisections: int) -> int:
@@ -306,7 +306,7 @@ def _keep(slabs: Slabs, mask: BoolArray | IntArray) -> Slabs:
 
 
 def _ground_gap(
-    hand: Hand,
+    radii: FloatArray,
     poses: FloatArray,
     segments: FloatArray,
     frames: tuple[FloatArray, FloatArray],
@@ -314,8 +314,9 @@ def _ground_gap(
 ) -> FloatArray:
     """Gap (m) of each digit's links and tip to the ground: ``(P, ..., D)``.
 
-    ``segments`` : (P, ..., D, J + 1, 2) plane points per pose; ``frames`` the digits' bases
-    and directions (:func:`digit_frames`).
+    ``radii`` (D, J + 1) the links' and tips' (:func:`_radii`); ``segments`` : (P, ..., D,
+    J + 1, 2) plane points per pose; ``frames`` the digits' bases and directions
+    (:func:`digit_frames`).
     """
     bases, u = frames
     R, t = poses[:, :3, :3], poses[:, :3, 3]
@@ -325,7 +326,6 @@ def _ground_gap(
     along = (up @ u.T).reshape(len(poses), *extra, -1, 1)
     normal = up[:, 2].reshape(len(poses), *extra, 1, 1)
     z = base_z + segments[..., 0] * along + segments[..., 1] * normal  # (P, ..., D, J + 1)
-    radii = _radii(hand)
     link = np.minimum(z[..., :-1], z[..., 1:]) - radii[:, :-1]
     tip = z[..., -1] - radii[:, -1]
     gap: FloatArray = np.minimum(link.min(axis=-1), tip)
@@ -387,7 +387,8 @@ def _sweep(
     plane = _plane_points(hand, trajectory.joints(fractions[:, None] * trajectory.travel))
     # Only points inside the box a digit's pose (grown by its widest radius) spans can touch
     # it: first the box of the whole sweep, then each sample's.
-    grow = _radii(hand).max(axis=1)[:, None]
+    radii = _radii(hand)
+    grow = radii.max(axis=1)[:, None]
     low, high = plane.min(axis=2) - grow, plane.max(axis=2) + grow  # (K, D, 2)
     inside = _box_distance(
         slabs.a, slabs.h, low.min(axis=0)[slabs.group % D], high.max(axis=0)[slabs.group % D]
@@ -397,10 +398,9 @@ def _sweep(
     hits = np.zeros((G, samples), dtype=bool)
     if ground:
         ground_gaps = _ground_gap(
-            hand, T, np.broadcast_to(plane, (P, *plane.shape)), frames, obstacles.ground_z
+            radii, T, np.broadcast_to(plane, (P, *plane.shape)), frames, obstacles.ground_z
         )
         hits |= np.transpose(ground_gaps <= 0.0, (0, 2, 1)).reshape(G, samples)
-    radii = _radii(hand)
     axes = _segments(plane)  # (K, D, J) each
     # Only a group's first touch matters: sweep the samples in chunks and drop the entries of
     # groups that have touched; within a chunk, test only the (sample, entry) pairs inside
@@ -519,7 +519,7 @@ def first_contacts(
         q = trajectory.start[digits_of_group] + values[..., None] * trajectory.rates  # (M, G, J)
         pts = _plane_points(hand, q, lengths)  # (M, G, J + 1, 2)
         per_pose = np.moveaxis(pts.reshape(M, P, D, *pts.shape[2:]), 1, 0)  # (P, M, D, ...)
-        ground_gap = _ground_gap(hand, T, per_pose, frames, obstacles.ground_z)
+        ground_gap = _ground_gap(radii, T, per_pose, frames, obstacles.ground_z)
         g = entries.group
         gaps = _gaps(
             radii[g % D],
