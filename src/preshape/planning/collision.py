@@ -191,8 +191,8 @@ def _slabs(
         off_first = ((points - t[0]) @ R[0]) @ v.T - np.sum(bases * v, axis=1)  # (N, D)
         maybe = np.abs(off_first) < widest + reach + across + 1e-9
         keep = maybe[:, 0]
-        for d in range(1, len(bases)):
-            keep = keep | maybe[:, d]
+        for digit in range(1, len(bases)):
+            keep = keep | maybe[:, digit]
         points, index = points[keep], index[keep]
     palm = np.matmul(points[None] - t[:, None], R)  # (P, N, 3), palm frame
     # In each digit's plane: off-plane ``off``, along the digit ``a``, along the normal ``h``;
@@ -409,8 +409,8 @@ def _sweep(
     pending = np.ones(len(digit), dtype=bool)
     begins = range(0, samples, _CHUNK)
     for begin in reversed(begins) if any_touch else begins:
-        touched = hits if any_touch else hits[:, :begin]
-        pending &= ~touched.any(axis=1)[slabs.group]
+        touched: BoolArray = np.any(hits if any_touch else hits[:, :begin], axis=1)
+        pending &= ~touched[slabs.group]
         if not pending.any():
             break
         ks = np.arange(begin, min(begin + _CHUNK, samples))
