@@ -536,6 +536,7 @@ def first_contacts(
     # cannot touch in the narrower interval.
     refine = met & (hi > lo)
     steps = np.linspace(0.0, 1.0, _SUBSAMPLES)[:, None]
+    measured: tuple[FloatArray, FloatArray] | None = None  # the gaps at hi, once measured
     for _ in range(_rounds(bisections) if refine.any() else 0):
         values = lo + steps * (hi - lo)  # (M, G)
         gaps, ground_gap = gaps_at(values, slabs)
@@ -548,9 +549,17 @@ def first_contacts(
         new_lo = values[np.maximum(k - 1, 0), np.arange(G)]
         hi = np.where(refine, new_hi, hi)
         lo = np.where(refine, np.where(k > 0, new_lo, new_hi), lo)
-        at_lo = least[np.maximum(k - 1, 0)[slabs.group], np.arange(len(slabs.group))]
-        slabs = _keep(slabs, at_lo <= (rate * (hi - lo))[slabs.group] + 1e-12)
-    link_gaps, ground_gap = (v[0] for v in gaps_at(hi[None], slabs))
+        entries = np.arange(len(slabs.group))
+        at_lo = least[np.maximum(k - 1, 0)[slabs.group], entries]
+        keep = at_lo <= (rate * (hi - lo))[slabs.group] + 1e-12
+        # Each group's new hi is one of the values just measured (its old one where it was
+        # not refined, as then all its values are that one).
+        measured = gaps[k[slabs.group], entries][keep], ground_gap[k, np.arange(G)]
+        slabs = _keep(slabs, keep)
+    if measured is None:
+        link_at, ground_at = gaps_at(hi[None], slabs)
+        measured = link_at[0], ground_at[0]
+    link_gaps, ground_gap = measured
     gaps = _least(link_gaps)
     feature = np.full(G, NOTHING, dtype=np.int64)
     point = np.full((G, 3), np.nan)
