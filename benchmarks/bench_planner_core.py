@@ -11,8 +11,6 @@ Run as ``python3 benchmarks/bench_planner_core.py`` (single core: set OMP_NUM_TH
 
 from __future__ import annotations
 
-import statistics
-import time
 from collections.abc import Callable, Sequence
 
 from preshape.planning import FeatureLike, candidate_sets, plan, plan_features
@@ -22,7 +20,7 @@ from preshape.sensing.objects import random_convex
 from preshape.sensing.scan import PointCloud
 from preshape.sensing.scenes import scan_scene, scene_names
 from preshape.sensing.striper import scan_object
-from timing import median_seconds, report
+from timing import median_cpu_seconds, median_seconds, report
 
 _REPEAT = 7
 #: Half-spaces of the random convex polyhedra of the growth series, and their seed.
@@ -36,19 +34,9 @@ def _core(features: Sequence[FeatureLike], cloud: PointCloud, task: str) -> Call
     )
 
 
-def _cpu_seconds(fn: Callable[[], object], *, repeat: int) -> float:
-    """Median CPU time (s) of the process over ``repeat`` runs of ``fn()``."""
-    times = []
-    for _ in range(repeat):
-        start = time.process_time()
-        fn()
-        times.append(time.process_time() - start)
-    return statistics.median(times)
-
-
 def _both(label: str, fn: Callable[[], object]) -> None:
     report(label, median_seconds(fn, repeat=_REPEAT))
-    report(f"{label} [cpu]", _cpu_seconds(fn, repeat=_REPEAT))
+    report(f"{label} [cpu]", median_cpu_seconds(fn, repeat=_REPEAT))
 
 
 def growth(*, repeat: int = 3) -> None:
@@ -65,7 +53,7 @@ def growth(*, repeat: int = 3) -> None:
         cloud = fuse(scans, min_height=1e-3)
         fn = _core(features, cloud, "lateral")
         wall = median_seconds(fn, repeat=repeat, warmup=1)
-        rows.append((len(features), sets, wall, _cpu_seconds(fn, repeat=repeat)))
+        rows.append((len(features), sets, wall, median_cpu_seconds(fn, repeat=repeat)))
     for count, sets, wall, cpu in sorted(rows):
         print(
             f"  {count:2d} features {sets:3d} sets: median {wall * 1e3:8.1f} ms wall "

@@ -17,8 +17,6 @@ Run: python3 benchmarks/bench_segmentation.py [--seeds 0 1 2 3 4] [--no-timing]
 from __future__ import annotations
 
 import argparse
-import time
-from collections.abc import Callable
 
 import numpy as np
 
@@ -27,7 +25,7 @@ from preshape.segmentation.hoover import hoover_compare
 from preshape.sensing.objects import ProceduralObject, procedural_set, sphere
 from preshape.sensing.scan import RangeScan, ScanSet
 from preshape.sensing.striper import scan_object
-from timing import median_seconds, report
+from timing import median_cpu_seconds, median_seconds, report
 
 MIN_AREA = 200e-6  # m²
 # Surfaces whose normal is further than about 75 degrees from the ray are reported apart.
@@ -138,23 +136,12 @@ def fitted_view(obj: ProceduralObject, shape: tuple[int, int], pixel: float) -> 
     )
 
 
-def cpu_median_seconds(fn: Callable[[], object], *, repeat: int) -> float:
-    """Median process CPU time of ``fn()`` (s): on a machine shared with other work, less
-    inflated than wall-clock time by waiting for a core."""
-    times = []
-    for _ in range(repeat):
-        start = time.process_time()
-        fn()
-        times.append(time.process_time() - start)
-    return float(np.median(times))
-
-
 def timing() -> None:
     worst = worst_cpu = 0.0
     for obj in procedural_set():
         view = fitted_view(obj, (100, 100), 1e-3)
         seconds = median_seconds(lambda v=view: segment(ScanSet(views=(v,))), repeat=20)
-        cpu = cpu_median_seconds(lambda v=view: segment(ScanSet(views=(v,))), repeat=20)
+        cpu = median_cpu_seconds(lambda v=view: segment(ScanSet(views=(v,))), repeat=20)
         report(f"segment one 100x100 view: {obj.name}", seconds)
         print(f"    CPU median {cpu * 1e3:.3f} ms")
         worst, worst_cpu = max(worst, seconds), max(worst_cpu, cpu)
