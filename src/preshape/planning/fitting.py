@@ -158,8 +158,13 @@ def fit_preshape(
     obstacles: Obstacles,
     *,
     options: PlanOptions,
+    within: tuple[float, float] | None = None,
 ) -> Fit:
-    """Steps 2-7 for ``gset``: the aperture plane, wrist pose and preshape joints."""
+    """Steps 2-7 for ``gset``: the aperture plane, wrist pose and preshape joints.
+
+    ``within`` (low, high) m, when given, narrows the heights step 4 chooses from to that
+    interval of the feasible range (the planner's other heights when the first one fails).
+    """
     members = [features[i] for i in dict.fromkeys(gset.ids)]
     low, high = height_range(members, hand, options=options, ground_z=obstacles.ground_z)
     names = ", ".join(str(i) for i in dict.fromkeys(gset.ids))
@@ -170,6 +175,8 @@ def fit_preshape(
             f"(their common heights end at {high * 1e3:.1f} mm, the tips need "
             f"{low * 1e3:.1f} mm)",
         )
+    if within is not None:
+        low, high = max(low, within[0]), min(high, within[1])
     floor = low
     for _ in range(3):
         height = choose_height(members, 0, floor, high, options=options)
