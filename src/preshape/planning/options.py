@@ -21,6 +21,11 @@ class PlanOptions:
         slab: half-thickness (m) of the slab about the aperture plane whose points form a
             feature's cut curve.
         height_step: spacing (m) of the candidate aperture plane heights (step 4).
+        other_heights: heights of the feasible range tried, nearest first, when no grasp
+            passes at step 4's (0: step 4's only).
+        other_abductions: abductions, evenly spread over the hand's range, tried at step 4's
+            height when no grasp passes with step 6's (0: none); not with
+            ``fixed_abduction``.
         hit_width: a projected closure line meets a feature where a cut point lies within this
             distance (m) of it (step 6).
         thumb_candidates: cut points tried as the thumb's contact (step 5).
@@ -53,6 +58,8 @@ class PlanOptions:
     max_tilt: float = math.radians(60.0)
     slab: float = 1.5e-3
     height_step: float = 1e-3
+    other_heights: int = 6
+    other_abductions: int = 6
     hit_width: float = 1.2e-3
     thumb_candidates: int = 5
     abduction_steps: int = 11
@@ -87,6 +94,11 @@ class PlanOptions:
                 raise PlanningError(f"option {f.name}: expected a finite number, got {value!r}")
             if f.name != "fixed_abduction" and value < 0:
                 raise PlanningError(f"option {f.name}: expected zero or more, got {value!r}")
+        for name in ("other_heights", "other_abductions"):
+            if not isinstance(getattr(self, name), int):
+                raise PlanningError(
+                    f"option {name}: expected a whole number, got {getattr(self, name)!r}"
+                )
         for name in ("thumb_candidates", "abduction_steps", "position_steps", "bisections"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise PlanningError(

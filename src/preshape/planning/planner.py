@@ -31,7 +31,7 @@ from preshape.hand import (
 )
 from preshape.planning.closure import ROLES, choose_trajectory, error_poses, try_trajectory
 from preshape.planning.collision import Obstacles, obstacles_from, point_slabs, touching_point
-from preshape.planning.fitting import fit_preshape
+from preshape.planning.fitting import choose_height, fit_preshape, height_range
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable, preshape_table
 from preshape.planning.result import (
@@ -195,6 +195,12 @@ def plan_features(
     )
 
 
+def nearest_first(grid: FloatArray, first: float) -> FloatArray:
+    """(K,) the values of ``grid`` (K,) ordered by their distance from ``first``."""
+    out: FloatArray = grid[np.argsort(np.abs(grid - first), kind="stable")]
+    return out
+
+
 def _plan_set(
     gset: GraspingSet,
     features: dict[int, FeatureLike],
@@ -205,10 +211,75 @@ def _plan_set(
     error: tuple[float, float, float],
     options: PlanOptions,
 ) -> Grasp | str:
-    """The grasp of one set, or the reason there is none."""
-    fit = fit_preshape(gset, features, hand, table, scene, options=options)
+    """The grasp of one set, or the reason there is none.
+
+    The aperture plane first goes where step 4 puts it and the aperture where step 6 does.
+    Where no grasp passes there (most often a corner of the wrist error box lifting a digit
+    over a small face or shifting it beside one), the other heights of the feasible range
+    are tried, nearest first, and then, at step 4's height, other abductions of the
+    fingers (unless the options hold it); the grasp found records why the first was
+    rejected.
+    """
+    first, height, abduction = _plan_at(gset, features, hand, task, table, scene, error, options)
+    if isinstance(first, Grasp) or math.isnan(height):
+        return first
+    members = [features[i] for i in dict.fromkeys(gset.ids)]
+    low, high = height_range(members, hand, options=options, ground_z=scene.ground_z)
+    half = 0.5 * options.height_step
+    tries: list[tuple[tuple[float, float], PlanOptions]] = [
+        ((h - half, h + half), options)
+        for h in nearest_first(np.linspace(low, high, options.other_heights + 2)[1:-1], height)
+        if abs(h - height) >= options.height_step
+    ]
+    if options.fixed_abduction is None and options.other_abductions > 0:
+        grid = np.linspace(hand.abduction.lower, hand.abduction.upper, options.other_abductions)
+        step = (hand.abduction.upper - hand.abduction.lower) / (4 * options.other_abductions)
+        # Where step 6 found no aperture at all, from the fingers held parallel outwards.
+        fitted = 0.0 if math.isnan(abduction) else abduction
+        tries += [
+            ((height - half, height + half), replace(options, fixed_abduction=float(d)))
+            for d in nearest_first(grid, fitted)
+            if math.isnan(abduction) or abs(d - abduction) >= step
+        ]
+    for within, opts in tries:
+        result, _, _ = _plan_at(
+            gset, features, hand, task, table, scene, error, opts, within=within
+        )
+        if isinstance(result, Grasp):
+            note = (
+                f"; step 4's aperture plane at {height * 1e3:.1f} mm with step 6's abduction "
+                f"gave no grasp ({first})"
+            )
+            kind = result.strategy.trajectory.value
+            notes = {**result.trajectories, kind: result.trajectories[kind] + note}
+            return replace(result, trajectories=notes)
+    return first
+
+
+def _plan_at(
+    gset: GraspingSet,
+    features: dict[int, FeatureLike],
+    hand: Hand,
+    task: Preshape,
+    table: PreshapeTable,
+    scene: Obstacles,
+    error: tuple[float, float, float],
+    options: PlanOptions,
+    *,
+    within: tuple[float, float] | None = None,
+) -> tuple[Grasp | str, float, float]:
+    """The grasp of one set with the aperture plane ``within`` (low, high) m (None: the
+    whole feasible range), or the reason there is none; the plane's height (NaN where no
+    height cuts the set's features) and the abduction (rad; NaN where no aperture was
+    fitted)."""
+    fit = fit_preshape(gset, features, hand, table, scene, options=options, within=within)
     if not fit:
-        return fit.reason
+        members = [features[i] for i in dict.fromkeys(gset.ids)]
+        low, high = height_range(members, hand, options=options, ground_z=scene.ground_z)
+        if within is not None or low > high:
+            return fit.reason, math.nan, math.nan
+        chosen = choose_height(members, 0, low, high, options=options)
+        return fit.reason, math.nan if chosen is None else chosen, math.nan
     assert fit.joints is not None  # a feasible fit has every array
     assert fit.T_world_palm is not None
     assert fit.projected is not None
@@ -225,7 +296,8 @@ def _plan_set(
     }
     chosen, notes = choose_trajectory(outcomes)
     if chosen is None:
-        return "; ".join(f"{k.value.upper()}: {o.reason}" for k, o in outcomes.items())
+        reason = "; ".join(f"{k.value.upper()}: {o.reason}" for k, o in outcomes.items())
+        return reason, fit.height, fit.abduction
     assert chosen.grasp is not None
     assert chosen.expanded is not None
     assert chosen.contacts is not None
@@ -275,7 +347,7 @@ def _plan_set(
         projected_total=float(np.sqrt(np.sum(fit.projected**2))),
         actual_total=chosen.actual_total,
     )
-    return Grasp(
+    grasp = Grasp(
         strategy=Strategy(task, chosen.kind),
         grasping_set=gset,
         wrist_pose=fit.T_world_palm,
@@ -297,6 +369,7 @@ def _plan_set(
         trajectories={k.value: note for k, note in notes.items()},
         score=deviation / options.deviation_scale + min(mu, 1e6),
     )
+    return grasp, fit.height, fit.abduction
 
 
 #: Points at or below this height (m) are the table's, not obstacles.
