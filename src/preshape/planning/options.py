@@ -13,9 +13,9 @@ class PlanOptions:
     """Options of :func:`preshape.planning.plan_features` (SI units).
 
     Attributes:
-        opposition_angle: largest angle (rad) between a thumb feature's mean horizontal
-            outward normal and the reverse of a finger feature's for the two to be in
-            opposition.
+        opposition_angle: largest angle (rad) between some horizontal outward normal of a
+            thumb feature and the reverse of some of a finger feature's for the two to be in
+            opposition (see :mod:`preshape.planning.sets`).
         max_tilt: largest angle (rad) of a contact normal out of the horizontal aperture plane
             for a cut point to count as a contact candidate.
         slab: half-thickness (m) of the slab about the aperture plane whose points form a

@@ -175,8 +175,13 @@ def plan_features(
         failures = [Failure(s, HOOK_REASON) for s in sets]
     else:
         table = preshape_table(the_hand, preshape, grid=101)
-        for gset in sets:
-            result = _plan_set(gset, by_id, the_hand, preshape, table, scene, error, opts)
+        context = (by_id, the_hand, preshape, table, scene, error, opts)
+        firsts = [_plan_at(gset, *context) for gset in sets]
+        # Only an object no set grasps where steps 4 and 6 put the aperture is tried again.
+        again = not any(isinstance(first[0], Grasp) for first in firsts)
+        for gset, (result, height, abduction) in zip(sets, firsts, strict=True):
+            if again and not isinstance(result, Grasp):
+                result = _retry_set(gset, result, height, abduction, *context)
             if isinstance(result, Grasp):
                 grasps.append(result)
             else:
@@ -201,8 +206,11 @@ def nearest_first(grid: FloatArray, first: float) -> FloatArray:
     return out
 
 
-def _plan_set(
+def _retry_set(
     gset: GraspingSet,
+    first: str,
+    height: float,
+    abduction: float,
     features: dict[int, FeatureLike],
     hand: Hand,
     task: Preshape,
@@ -211,17 +219,15 @@ def _plan_set(
     error: tuple[float, float, float],
     options: PlanOptions,
 ) -> Grasp | str:
-    """The grasp of one set, or the reason there is none.
+    """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m)
+    and step 6's ``abduction`` (rad; NaN where no aperture was fitted), or ``first``.
 
-    The aperture plane first goes where step 4 puts it and the aperture where step 6 does.
-    Where no grasp passes there (most often a corner of the wrist error box lifting a digit
-    over a small face or shifting it beside one), the other heights of the feasible range
-    are tried, nearest first, and then, at step 4's height, other abductions of the
-    fingers (unless the options hold it); the grasp found records why the first was
-    rejected.
+    Most often a corner of the wrist error box lifts a digit over a small face or shifts it
+    beside one. The other heights of the feasible range are tried, nearest first, and then,
+    at step 4's height, other abductions of the fingers (unless the options hold it); the
+    grasp found records why the first was rejected.
     """
-    first, height, abduction = _plan_at(gset, features, hand, task, table, scene, error, options)
-    if isinstance(first, Grasp) or math.isnan(height):
+    if math.isnan(height):
         return first
     members = [features[i] for i in dict.fromkeys(gset.ids)]
     low, high = height_range(members, hand, options=options, ground_z=scene.ground_z)
@@ -278,8 +284,8 @@ def _plan_at(
         low, high = height_range(members, hand, options=options, ground_z=scene.ground_z)
         if within is not None or low > high:
             return fit.reason, math.nan, math.nan
-        chosen = choose_height(members, 0, low, high, options=options)
-        return fit.reason, math.nan if chosen is None else chosen, math.nan
+        step4 = choose_height(members, 0, low, high, options=options)
+        return fit.reason, math.nan if step4 is None else step4, math.nan
     assert fit.joints is not None  # a feasible fit has every array
     assert fit.T_world_palm is not None
     assert fit.projected is not None

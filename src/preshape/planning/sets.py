@@ -3,10 +3,13 @@
 A set has 2 features (both fingers on one) or 3 (one per finger), and a curved feature
 (sphere, cylinder, quadric) may oppose itself: its two sides serve as the thumb's and the
 fingers' features. With the aperture plane parallel to the ground (the paper's step 2) only
-the horizontal part of a normal matters: two features are in opposition when the thumb
-feature's mean horizontal outward normal is within ``opposition_angle`` of the reverse of the
-finger feature's, and both have horizontal normals (their mean normal is at most
-``max_tilt`` out of the horizontal plane).
+the horizontal part of a normal matters, and only where the normal lies within ``max_tilt``
+of the horizontal plane, as only there a cut point is a contact candidate. Two features are
+in opposition when some of the thumb feature's such normals are within ``opposition_angle``
+of the reverse of some of the finger feature's: the test reads the features' distributions
+of normal directions (histograms of azimuth), not one mean normal, so that a curved surface
+(a can, a lemon's side) opposes what faces any part of it. For planes, whose normals are all
+one, it is the test of their normals.
 """
 
 from __future__ import annotations
@@ -26,6 +29,10 @@ FloatArray = NDArray[np.float64]
 
 #: Feature kinds that may oppose themselves.
 CURVED_KINDS = ("sphere", "cylinder", "quadric")
+#: Azimuth bins of the normal direction histograms (5 degrees each).
+AZIMUTH_BINS = 72
+#: Normals needed in a bin for it to count (as a cut curve needs 3 points).
+MIN_BIN_POINTS = 3
 
 
 class FeatureLike(Protocol):
@@ -115,6 +122,54 @@ def horizontal_normal(feature: FeatureLike) -> tuple[FloatArray, float]:
     return direction, tilt
 
 
+def azimuth_counts(normals: FloatArray, *, max_tilt: float) -> NDArray[np.int64]:
+    """(B,) int, how many of ``normals`` (N, 3) unit vectors lie within ``max_tilt`` (rad) of
+    the horizontal plane, per azimuth bin of :data:`AZIMUTH_BINS` (bin k starts at
+    2πk / B)."""
+    counts: NDArray[np.int64] = cut_counts(
+        np.zeros((len(normals), 3)), normals, np.zeros(1), slab=1.0, max_tilt=max_tilt
+    )[0]
+    return counts
+
+
+def cut_counts(
+    points: FloatArray, normals: FloatArray, heights: FloatArray, *, slab: float, max_tilt: float
+) -> NDArray[np.int64]:
+    """(H, B) int, per height the azimuth histogram of the normals of the cut curve there.
+
+    ``points`` (N, 3) m with unit ``normals`` (N, 3); ``heights`` (H,) m. A point is on the
+    cut at height h when it lies within ``slab`` (m) of it and its normal within
+    ``max_tilt`` (rad) of the horizontal plane, as the fitting's cut curves take them.
+    """
+    n = np.asarray(normals, dtype=float)
+    flat = np.hypot(n[:, 0], n[:, 1])
+    steep = np.arctan2(np.abs(n[:, 2]), flat) <= max_tilt
+    azimuth = np.mod(np.arctan2(n[:, 1], n[:, 0]), 2 * math.pi)
+    bins = np.minimum((azimuth * AZIMUTH_BINS / (2 * math.pi)).astype(np.int64), AZIMUTH_BINS - 1)
+    z = np.asarray(points, dtype=float)[:, 2]
+    on = (np.abs(z[None, :] - np.asarray(heights, dtype=float)[:, None]) <= slab) & steep
+    rows, cols = np.nonzero(on)
+    counts = np.zeros((len(heights), AZIMUTH_BINS), dtype=np.int64)
+    np.add.at(counts, (rows, bins[cols]), 1)
+    return counts
+
+
+def opposed_counts(
+    thumb: NDArray[np.int64], finger: NDArray[np.int64], *, angle: float
+) -> NDArray[np.bool_]:
+    """(...,) bool: whether histograms ``thumb`` and ``finger`` (..., B) hold directions
+    within ``angle`` (rad) of each other's reverse, each bin with at least
+    :data:`MIN_BIN_POINTS`."""
+    centres = (np.arange(AZIMUTH_BINS) + 0.5) * 2 * math.pi / AZIMUTH_BINS
+    # Angle between thumb direction i and the reverse of finger direction j.
+    gap = np.abs(np.angle(np.exp(1j * (centres[:, None] - centres[None, :] - math.pi))))
+    within = (gap <= angle + 1e-9).astype(np.int64)
+    t = (thumb >= MIN_BIN_POINTS).astype(np.int64)
+    f = (finger >= MIN_BIN_POINTS).astype(np.int64)
+    out: NDArray[np.bool_] = np.einsum("...i,ij,...j->...", t, within, f) > 0
+    return out
+
+
 def candidate_sets(
     features: Sequence[FeatureLike], *, options: PlanOptions | None = None
 ) -> tuple[GraspingSet, ...]:
@@ -128,14 +183,15 @@ def candidate_sets(
     check_features(features)
     info = {int(f.id): horizontal_normal(f) for f in features}
     centroid = {int(f.id): np.asarray(f.points, dtype=float).mean(axis=0) for f in features}
-    usable = [fid for fid, (_, tilt) in info.items() if tilt <= opts.max_tilt]
+    counts = {
+        int(f.id): azimuth_counts(np.asarray(f.normals, dtype=float), max_tilt=opts.max_tilt)
+        for f in features
+    }
+    usable = [fid for fid, c in counts.items() if np.any(c >= MIN_BIN_POINTS)]
     curved = [int(f.id) for f in features if f.kind in CURVED_KINDS]
-    limit = math.cos(opts.opposition_angle)
 
     def opposed(thumb: int, finger: int) -> bool:
-        if thumb not in usable or finger not in usable:
-            return False
-        return float(info[thumb][0] @ -info[finger][0]) >= limit
+        return bool(opposed_counts(counts[thumb], counts[finger], angle=opts.opposition_angle))
 
     sets = [GraspingSet(f, f, f) for f in sorted(curved)]
     pairs = [(t, f) for t in sorted(usable) for f in sorted(usable) if t != f and opposed(t, f)]
