@@ -58,7 +58,7 @@ class PlanOptions:
     max_tilt: float = math.radians(60.0)
     slab: float = 1.5e-3
     height_step: float = 1e-3
-    other_heights: int = 6
+    other_heights: int = 12
     other_abductions: int = 6
     hit_width: float = 1.2e-3
     thumb_candidates: int = 5

@@ -16,7 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from preshape.errors import PlanningError
 from preshape.hand import (
@@ -51,6 +51,8 @@ from preshape.planning.sets import (
     GraspingSet,
     candidate_sets,
     check_features,
+    cut_counts,
+    opposed_counts,
 )
 from preshape.quality import epsilon, force_closure, min_friction
 from preshape.segmentation import SegmentOptions, segment
@@ -206,6 +208,45 @@ def nearest_first(grid: FloatArray, first: float) -> FloatArray:
     return out
 
 
+def opposed_heights(
+    gset: GraspingSet,
+    features: dict[int, FeatureLike],
+    hand: Hand,
+    first: float,
+    ground_z: float,
+    options: PlanOptions,
+) -> FloatArray:
+    """(K,) m, the heights to try after ``first`` (m) failed: up to ``other_heights`` of the
+    feasible range, evenly spread over those whose cut curves hold opposed normals (the
+    thumb's against each finger's), nearest to ``first`` first, none within a height step
+    of it."""
+    members = [features[i] for i in dict.fromkeys(gset.ids)]
+    low, high = height_range(members, hand, options=options, ground_z=ground_z)
+    if options.other_heights == 0 or low > high:
+        return np.zeros(0)
+    grid = np.arange(low, high + 1e-9, options.height_step)
+    grid = grid[np.abs(grid - first) >= options.height_step]
+
+    def cut(fid: int) -> NDArray[np.int64]:
+        f = features[fid]
+        return cut_counts(
+            np.asarray(f.points),
+            np.asarray(f.normals),
+            grid,
+            slab=options.slab,
+            max_tilt=options.max_tilt,
+        )
+
+    thumb = cut(gset.thumb)
+    ok = np.ones(len(grid), dtype=bool)
+    for fid in dict.fromkeys((gset.finger1, gset.finger2)):
+        ok &= opposed_counts(thumb, cut(fid), angle=options.opposition_angle, minimum=1)
+    good = grid[ok]
+    if len(good) > options.other_heights:
+        good = good[np.round(np.linspace(0, len(good) - 1, options.other_heights)).astype(int)]
+    return nearest_first(good, first)
+
+
 def _retry_set(
     gset: GraspingSet,
     first: str,
@@ -229,13 +270,10 @@ def _retry_set(
     """
     if math.isnan(height):
         return first
-    members = [features[i] for i in dict.fromkeys(gset.ids)]
-    low, high = height_range(members, hand, options=options, ground_z=scene.ground_z)
     half = 0.5 * options.height_step
     tries: list[tuple[tuple[float, float], PlanOptions]] = [
         ((h - half, h + half), options)
-        for h in nearest_first(np.linspace(low, high, options.other_heights + 2)[1:-1], height)
-        if abs(h - height) >= options.height_step
+        for h in opposed_heights(gset, features, hand, height, scene.ground_z, options)
     ]
     if options.fixed_abduction is None and options.other_abductions > 0:
         grid = np.linspace(hand.abduction.lower, hand.abduction.upper, options.other_abductions)

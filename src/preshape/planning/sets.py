@@ -155,17 +155,20 @@ def cut_counts(
 
 
 def opposed_counts(
-    thumb: NDArray[np.int64], finger: NDArray[np.int64], *, angle: float
+    thumb: NDArray[np.int64],
+    finger: NDArray[np.int64],
+    *,
+    angle: float,
+    minimum: int = MIN_BIN_POINTS,
 ) -> NDArray[np.bool_]:
     """(...,) bool: whether histograms ``thumb`` and ``finger`` (..., B) hold directions
-    within ``angle`` (rad) of each other's reverse, each bin with at least
-    :data:`MIN_BIN_POINTS`."""
+    within ``angle`` (rad) of each other's reverse, in bins of at least ``minimum``."""
     centres = (np.arange(AZIMUTH_BINS) + 0.5) * 2 * math.pi / AZIMUTH_BINS
     # Angle between thumb direction i and the reverse of finger direction j.
     gap = np.abs(np.angle(np.exp(1j * (centres[:, None] - centres[None, :] - math.pi))))
     within = (gap <= angle + 1e-9).astype(np.int64)
-    t = (thumb >= MIN_BIN_POINTS).astype(np.int64)
-    f = (finger >= MIN_BIN_POINTS).astype(np.int64)
+    t = (thumb >= minimum).astype(np.int64)
+    f = (finger >= minimum).astype(np.int64)
     out: NDArray[np.bool_] = np.einsum("...i,ij,...j->...", t, within, f) > 0
     return out
 
