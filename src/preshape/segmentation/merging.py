@@ -5,7 +5,10 @@ two orders fits the union within the RMS limit, and they are near each other: pl
 point of one lies within a few pixels of the other (coplanar faces apart stay apart); curved
 surfaces within the fitted radius (the two views of a cylinder may meet only at its
 silhouette, where neither sees it). Groups grow by union-find, each merge checked with one fit
-to all the members of both groups.
+to all the members of both groups. Curved groups seen from different views get
+:data:`CROSS_VIEW_SLACK` times the RMS limit: a real curved surface (a can, a fruit) departs
+from one quadric more over both of its sides than over the one a view sees, and without the
+merge neither side alone opposes anything.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ _NEAR_PIXELS = 3.0
 _MAX_POINTS = 800
 # Planes further apart in direction than this (cos of 10 degrees) are not tried as one.
 _PLANE_COS = float(np.cos(np.radians(10.0)))
+#: Factor on the RMS limit for merging curved groups that only different views saw.
+CROSS_VIEW_SLACK = 1.5
 
 
 def _sample(arr: FloatArray, limit: int) -> FloatArray:
@@ -83,6 +88,10 @@ def merge_patches(
                 initial=patches[largest].surface,
             )
             limit = rms_limit(np.concatenate([sig[k] for k in both]), fit_sigmas)
+            seen_i = {patches[k].view_id for k in members[ri]}
+            seen_j = {patches[k].view_id for k in members[rj]}
+            if orders[i] > 0 and not seen_i & seen_j:
+                limit *= CROSS_VIEW_SLACK
             if isinstance(surface, FitFailure) or rms(surface, union) > limit:
                 continue
             parent[rj] = ri
