@@ -1,0 +1,103 @@
+"""Other aperture plane heights and abductions, tried when step 4's and step 6's give no grasp."""
+
+import math
+import re
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+from preshape.errors import PlanningError
+from preshape.hand import load_hand
+from preshape.planning import GraspingSet, PlanOptions, plan_features
+from preshape.planning.fitting import height_range
+from preshape.planning.planner import nearest_first, opposed_heights
+from preshape.sensing.objects import cuboid
+
+PAPER = load_hand("paper")
+Exact = Callable[..., list[Any]]
+NONE = PlanOptions(other_heights=0, other_abductions=0)
+
+
+def test_nearest_first_orders_by_distance_from_the_first_value() -> None:
+    grid = np.array([0.01, 0.02, 0.03, 0.04, 0.05])
+    np.testing.assert_allclose(nearest_first(grid, 0.032), [0.03, 0.04, 0.02, 0.05, 0.01])
+
+
+def test_a_low_box_missed_at_mid_height_is_grasped_at_another_height(exact: Exact) -> None:
+    # 20 mm tall: the tips need 10 mm above the ground, so step 4 puts the plane at 15 mm and
+    # the +10 mm corner of the wrist error box lifts the tips over the faces' top edge.
+    features = exact(cuboid((0.04, 0.03, 0.02)))
+    first = plan_features(features, task="lateral", options=NONE)
+    assert not first.grasps
+    assert all("under a wrist error" in f.reason for f in first.failures)
+    heights_only = PlanOptions(other_abductions=0)
+    result = plan_features(features, task="lateral", options=heights_only)
+    assert result.grasps
+    for grasp in result.grasps:
+        members = [features[i] for i in dict.fromkeys(grasp.grasping_set.ids)]
+        low, high = height_range(members, PAPER, options=heights_only)
+        middle = 0.5 * (low + high)
+        assert low <= grasp.aperture_plane_z <= high
+        # Step 4's middle height failed; the grasp is at another one, and says why.
+        assert abs(grasp.aperture_plane_z - middle) >= heights_only.height_step
+        note = grasp.trajectories[grasp.strategy.trajectory.value]
+        found = re.search(r"step 4's aperture plane at ([0-9.]+) mm", note)
+        assert found is not None
+        assert float(found.group(1)) * 1e-3 == pytest.approx(middle, abs=heights_only.height_step)
+        reason = next(f.reason for f in first.failures if f.grasping_set == grasp.grasping_set)
+        assert reason in note
+
+
+def test_fingers_beside_a_face_under_error_are_abducted_onto_it(exact: Exact) -> None:
+    # The fingers' bases are 40 mm apart and the seen faces 40 mm wide: a 10 mm sideways
+    # error puts a straight finger beside its face; abducted, the fingers converge on it.
+    features = exact(cuboid((0.06, 0.04, 0.03)))
+    first = plan_features(features, task="manipulation", options=NONE)
+    assert not first.grasps
+    abductions_only = PlanOptions(other_heights=0)
+    result = plan_features(features, task="manipulation", options=abductions_only)
+    assert result.grasps
+    firsts = {f.grasping_set: f.reason for f in first.failures}
+    for grasp in result.grasps:
+        assert grasp.joints["preshape"].abduction >= math.radians(10.0)
+        note = grasp.trajectories[grasp.strategy.trajectory.value]
+        assert firsts[grasp.grasping_set] in note
+
+
+def test_a_held_abduction_is_not_varied(exact: Exact) -> None:
+    features = exact(cuboid((0.06, 0.04, 0.03)))
+    held = PlanOptions(fixed_abduction=0.05, other_heights=0)
+    result = plan_features(features, task="manipulation", options=held)
+    assert not result.grasps
+    assert all("under a wrist error" in f.reason for f in result.failures)
+
+
+def test_retried_heights_are_where_the_cut_curves_oppose(exact: Exact) -> None:
+    features = exact(cuboid((0.04, 0.03, 0.02)))
+    by_id = {f.id: f for f in features}
+    sides = [f for f in features if abs(f.normals[0, 2]) < 0.5]
+    minus_x = next(f for f in sides if f.normals[0, 0] < -0.5)
+    plus_x = next(f for f in sides if f.normals[0, 0] > 0.5)
+    gset = GraspingSet(minus_x.id, plus_x.id, plus_x.id)
+    options = PlanOptions(other_heights=4)
+    low, high = height_range([minus_x, plus_x], PAPER, options=options)
+    first = 0.5 * (low + high)
+    heights = opposed_heights(gset, by_id, PAPER, first, 0.0, options)
+    assert 1 <= len(heights) <= 4
+    assert np.all((heights >= low - 1e-9) & (heights <= high + 1e-9))
+    assert np.all(np.abs(heights - first) >= options.height_step - 1e-9)
+    assert np.all(np.diff(np.abs(heights - first)) >= -1e-12)  # nearest first
+    # A side against the top, whose normals are all vertical, opposes at no height.
+    top = next(f for f in features if f.normals[0, 2] > 0.5)
+    across = GraspingSet(minus_x.id, top.id, top.id)
+    assert len(opposed_heights(across, by_id, PAPER, first, 0.0, options)) == 0
+    none = PlanOptions(other_heights=0)
+    assert len(opposed_heights(gset, by_id, PAPER, first, 0.0, none)) == 0
+
+
+@pytest.mark.parametrize("bad", [1.5, "six", None])
+def test_retry_counts_must_be_whole_numbers(bad: object) -> None:
+    with pytest.raises(PlanningError, match="other_heights"):
+        PlanOptions(other_heights=bad)  # type: ignore[arg-type]
