@@ -1,8 +1,8 @@
 """Other aperture plane heights and abductions, tried when step 4's and step 6's give no grasp."""
 
 import math
-import re
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -11,9 +11,9 @@ import pytest
 from preshape.errors import PlanningError
 from preshape.hand import load_hand
 from preshape.planning import GraspingSet, PlanOptions, plan_features
-from preshape.planning.fitting import height_range
+from preshape.planning.fitting import choose_height, height_range
 from preshape.planning.planner import nearest_first, opposed_heights
-from preshape.sensing.objects import cuboid
+from preshape.sensing.objects import cuboid, sphere
 
 PAPER = load_hand("paper")
 Exact = Callable[..., list[Any]]
@@ -25,29 +25,31 @@ def test_nearest_first_orders_by_distance_from_the_first_value() -> None:
     np.testing.assert_allclose(nearest_first(grid, 0.032), [0.03, 0.04, 0.02, 0.05, 0.01])
 
 
-def test_a_low_box_missed_at_mid_height_is_grasped_at_another_height(exact: Exact) -> None:
-    # 20 mm tall: the tips need 10 mm above the ground, so step 4 puts the plane at 15 mm and
-    # the +10 mm corner of the wrist error box lifts the tips over the faces' top edge.
-    features = exact(cuboid((0.04, 0.03, 0.02)))
+def test_a_sphere_seen_whole_only_above_its_centre_is_grasped_higher(exact: Exact) -> None:
+    # Step 4 cuts a sphere at its centre, where the normals lie in the plane; seen there only
+    # over 50 degrees of its circumference, it opposes itself only from 10 mm higher up.
+    whole = exact(sphere(0.03))[0]
+    centre = np.asarray(whole.params["centre"])
+    azimuth = np.degrees(np.arctan2(*(whole.points[:, 1::-1] - centre[1::-1]).T))
+    keep = (whole.points[:, 2] > centre[2] + 0.01) | ((azimuth > -70) & (azimuth < -20))
+    features = [replace(whole, points=whole.points[keep], normals=whole.normals[keep])]
     first = plan_features(features, task="lateral", options=NONE)
     assert not first.grasps
-    assert all("under a wrist error" in f.reason for f in first.failures)
+    step4 = choose_height(features, 0, *height_range(features, PAPER, options=NONE), options=NONE)
+    assert step4 == pytest.approx(centre[2], abs=1.5e-3)
+    assert f"at the aperture plane height {step4 * 1e3:.1f} mm" in first.failures[0].reason
     heights_only = PlanOptions(other_abductions=0)
     result = plan_features(features, task="lateral", options=heights_only)
-    assert result.grasps
-    for grasp in result.grasps:
-        members = [features[i] for i in dict.fromkeys(grasp.grasping_set.ids)]
-        low, high = height_range(members, PAPER, options=heights_only)
-        middle = 0.5 * (low + high)
-        assert low <= grasp.aperture_plane_z <= high
-        # Step 4's middle height failed; the grasp is at another one, and says why.
-        assert abs(grasp.aperture_plane_z - middle) >= heights_only.height_step
-        note = grasp.trajectories[grasp.strategy.trajectory.value]
-        found = re.search(r"step 4's aperture plane at ([0-9.]+) mm", note)
-        assert found is not None
-        assert float(found.group(1)) * 1e-3 == pytest.approx(middle, abs=heights_only.height_step)
-        reason = next(f.reason for f in first.failures if f.grasping_set == grasp.grasping_set)
-        assert reason in note
+    assert len(result.grasps) == 1
+    grasp = result.grasps[0]
+    assert grasp.aperture_plane_z > centre[2] + 0.01
+    note = grasp.trajectories[grasp.strategy.trajectory.value]
+    assert f"step 4's aperture plane at {step4 * 1e3:.1f} mm" in note
+    assert first.failures[0].reason in note
+    # The digits meet the sphere where the plane cuts it.
+    for contact in grasp.contacts:
+        assert np.linalg.norm(contact.point - centre) == pytest.approx(0.03, abs=1.5e-3)
+        assert contact.point[2] == pytest.approx(grasp.aperture_plane_z, abs=3e-3)
 
 
 def test_fingers_beside_a_face_under_error_are_abducted_onto_it(exact: Exact) -> None:

@@ -30,7 +30,13 @@ from preshape.hand import (
     task_deviation,
 )
 from preshape.planning.closure import ROLES, choose_trajectory, error_poses, try_trajectory
-from preshape.planning.collision import Obstacles, obstacles_from, point_slabs, touching_point
+from preshape.planning.collision import (
+    Obstacles,
+    clearance_at,
+    obstacles_from,
+    point_slabs,
+    touching_point,
+)
 from preshape.planning.fitting import choose_height, fit_preshape, height_range
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable, preshape_table
@@ -266,11 +272,15 @@ def _retry_set(
     Most often a corner of the wrist error box lifts a digit over a small face or shifts it
     beside one. The other heights of the feasible range are tried, nearest first, and then,
     at step 4's height, other abductions of the fingers (unless the options hold it); the
-    grasp found records why the first was rejected.
+    grasp found records why the first was rejected. A retried grasp's expanded preshape
+    must also clear the ground by ``ground_clearance`` more than the box's half-height.
     """
     if math.isnan(height):
         return first
     half = 0.5 * options.height_step
+    # A retried height may be nearer the ground than step 4's: there the grasp's
+    # expanded preshape must clear the ground even with the palm the box's half-height low.
+    ground_need = options.ground_clearance + error[2]
     tries: list[tuple[tuple[float, float], PlanOptions]] = [
         ((h - half, h + half), options)
         for h in opposed_heights(gset, features, hand, height, scene.ground_z, options)
@@ -289,7 +299,7 @@ def _retry_set(
         result, _, _ = _plan_at(
             gset, features, hand, task, table, scene, error, opts, within=within
         )
-        if isinstance(result, Grasp):
+        if isinstance(result, Grasp) and _ground_gap(result, hand, scene) >= ground_need:
             note = (
                 f"; step 4's aperture plane at {height * 1e3:.1f} mm with step 6's abduction "
                 f"gave no grasp ({first})"
@@ -298,6 +308,13 @@ def _retry_set(
             notes = {**result.trajectories, kind: result.trajectories[kind] + note}
             return replace(result, trajectories=notes)
     return first
+
+
+def _ground_gap(grasp: Grasp, hand: Hand, scene: Obstacles) -> float:
+    """Least gap (m) between the expanded preshape's links and the ground."""
+    expanded = grasp.joints["expanded"]
+    gaps = clearance_at(hand, expanded.abduction, grasp.wrist_pose, scene, reach=0.0)
+    return float(gaps(expanded.joints[None])[1][0])
 
 
 def _plan_at(
