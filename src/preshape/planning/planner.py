@@ -14,6 +14,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -132,6 +133,19 @@ def hand_span(hand: Hand) -> float:
     return float(aperture_size(hand, tips[:, -1, :])) - 2.0 * radius
 
 
+class _Context(NamedTuple):
+    """What planning one set takes besides the set: the features by id, the hand, the task,
+    its preshape table, the obstacles, the wrist error box (m) and the options."""
+
+    features: dict[int, FeatureLike]
+    hand: Hand
+    task: Preshape
+    table: PreshapeTable
+    scene: Obstacles
+    error: tuple[float, float, float]
+    options: PlanOptions
+
+
 def plan_features(
     features: Sequence[FeatureLike],
     *,
@@ -183,13 +197,13 @@ def plan_features(
         failures = [Failure(s, HOOK_REASON) for s in sets]
     else:
         table = preshape_table(the_hand, preshape, grid=101)
-        context = (by_id, the_hand, preshape, table, scene, error, opts)
-        firsts = [_plan_at(gset, *context) for gset in sets]
+        context = _Context(by_id, the_hand, preshape, table, scene, error, opts)
+        firsts = [_plan_at(gset, context) for gset in sets]
         # Only an object no set grasps where steps 4 and 6 put the aperture is tried again.
         again = not any(isinstance(first[0], Grasp) for first in firsts)
         for gset, (result, height, abduction) in zip(sets, firsts, strict=True):
             if again and not isinstance(result, Grasp):
-                result = _retry_set(gset, result, height, abduction, *context)
+                result = _retry_set(gset, result, height, abduction, context)
             if isinstance(result, Grasp):
                 grasps.append(result)
             else:
@@ -254,17 +268,7 @@ def opposed_heights(
 
 
 def _retry_set(
-    gset: GraspingSet,
-    first: str,
-    height: float,
-    abduction: float,
-    features: dict[int, FeatureLike],
-    hand: Hand,
-    task: Preshape,
-    table: PreshapeTable,
-    scene: Obstacles,
-    error: tuple[float, float, float],
-    options: PlanOptions,
+    gset: GraspingSet, first: str, height: float, abduction: float, context: _Context
 ) -> Grasp | str:
     """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m)
     and step 6's ``abduction`` (rad; NaN where no aperture was fitted), or ``first``.
@@ -277,6 +281,7 @@ def _retry_set(
     """
     if math.isnan(height):
         return first
+    features, hand, _, _, scene, error, options = context
     half = 0.5 * options.height_step
     # A retried height may be nearer the ground than step 4's: there the grasp's
     # expanded preshape must clear the ground even with the palm the box's half-height low.
@@ -296,9 +301,7 @@ def _retry_set(
             if math.isnan(abduction) or abs(d - abduction) >= step
         ]
     for within, opts in tries:
-        result, _, _ = _plan_at(
-            gset, features, hand, task, table, scene, error, opts, within=within
-        )
+        result, _, _ = _plan_at(gset, context._replace(options=opts), within=within)
         if isinstance(result, Grasp) and _ground_gap(result, hand, scene) >= ground_need:
             note = (
                 f"; step 4's aperture plane at {height * 1e3:.1f} mm with step 6's abduction "
@@ -318,21 +321,13 @@ def _ground_gap(grasp: Grasp, hand: Hand, scene: Obstacles) -> float:
 
 
 def _plan_at(
-    gset: GraspingSet,
-    features: dict[int, FeatureLike],
-    hand: Hand,
-    task: Preshape,
-    table: PreshapeTable,
-    scene: Obstacles,
-    error: tuple[float, float, float],
-    options: PlanOptions,
-    *,
-    within: tuple[float, float] | None = None,
+    gset: GraspingSet, context: _Context, *, within: tuple[float, float] | None = None
 ) -> tuple[Grasp | str, float, float]:
     """The grasp of one set with the aperture plane ``within`` (low, high) m (None: the
     whole feasible range), or the reason there is none; the plane's height (NaN where no
     height cuts the set's features) and the abduction (rad; NaN where no aperture was
     fitted)."""
+    features, hand, task, table, scene, error, options = context
     fit = fit_preshape(gset, features, hand, table, scene, options=options, within=within)
     if not fit:
         members = [features[i] for i in dict.fromkeys(gset.ids)]
