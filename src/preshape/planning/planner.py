@@ -15,9 +15,10 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from preshape.errors import PlanningError
 from preshape.hand import (
@@ -31,8 +32,14 @@ from preshape.hand import (
     task_deviation,
 )
 from preshape.planning.closure import ROLES, choose_trajectory, error_poses, try_trajectory
-from preshape.planning.collision import Obstacles, obstacles_from, point_slabs, touching_point
-from preshape.planning.fitting import fit_preshape
+from preshape.planning.collision import (
+    Obstacles,
+    clearance_at,
+    obstacles_from,
+    point_slabs,
+    touching_point,
+)
+from preshape.planning.fitting import choose_height, fit_preshape, height_range
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable, preshape_table
 from preshape.planning.result import (
@@ -52,6 +59,8 @@ from preshape.planning.sets import (
     GraspingSet,
     candidate_sets,
     check_features,
+    cut_counts,
+    opposed_counts,
 )
 from preshape.quality import epsilon, force_closure, min_friction
 from preshape.segmentation import SegmentOptions, segment
@@ -127,6 +136,19 @@ def hand_span(hand: Hand) -> float:
     return float(aperture_size(hand, tips[:, -1, :])) - 2.0 * radius
 
 
+class _Context(NamedTuple):
+    """What planning one set takes besides the set: the features by id, the hand, the task,
+    its preshape table, the obstacles, the wrist error box (m) and the options."""
+
+    features: dict[int, FeatureLike]
+    hand: Hand
+    task: Preshape
+    table: PreshapeTable
+    scene: Obstacles
+    error: tuple[float, float, float]
+    options: PlanOptions
+
+
 def plan_features(
     features: Sequence[FeatureLike],
     *,
@@ -178,8 +200,13 @@ def plan_features(
         failures = [Failure(s, HOOK_REASON) for s in sets]
     else:
         table = preshape_table(the_hand, preshape, grid=101)
-        for gset in sets:
-            result = _plan_set(gset, by_id, the_hand, preshape, table, scene, error, opts)
+        context = _Context(by_id, the_hand, preshape, table, scene, error, opts)
+        firsts = [_plan_at(gset, context) for gset in sets]
+        # Only an object no set grasps where steps 4 and 6 put the aperture is tried again.
+        again = not any(isinstance(first[0], Grasp) for first in firsts)
+        for gset, (result, height, abduction) in zip(sets, firsts, strict=True):
+            if again and not isinstance(result, Grasp):
+                result = _retry_set(gset, result, height, abduction, context)
             if isinstance(result, Grasp):
                 grasps.append(result)
             else:
@@ -200,20 +227,120 @@ def plan_features(
     )
 
 
-def _plan_set(
+def nearest_first(grid: FloatArray, first: float) -> FloatArray:
+    """(K,) the values of ``grid`` (K,) ordered by their distance from ``first``."""
+    out: FloatArray = grid[np.argsort(np.abs(grid - first), kind="stable")]
+    return out
+
+
+def opposed_heights(
     gset: GraspingSet,
     features: dict[int, FeatureLike],
     hand: Hand,
-    task: Preshape,
-    table: PreshapeTable,
-    scene: Obstacles,
-    error: tuple[float, float, float],
+    first: float,
+    ground_z: float,
     options: PlanOptions,
+) -> FloatArray:
+    """(K,) m, the heights to try after ``first`` (m) failed: up to ``other_heights`` of the
+    feasible range, evenly spread over those whose cut curves hold opposed normals (the
+    thumb's against each finger's), nearest to ``first`` first, none within a height step
+    of it."""
+    members = [features[i] for i in dict.fromkeys(gset.ids)]
+    low, high = height_range(members, hand, options=options, ground_z=ground_z)
+    if options.other_heights == 0 or low > high:
+        return np.zeros(0)
+    grid = np.arange(low, high + 1e-9, options.height_step)
+    grid = grid[np.abs(grid - first) >= options.height_step]
+
+    def cut(fid: int) -> NDArray[np.int64]:
+        f = features[fid]
+        return cut_counts(
+            np.asarray(f.points),
+            np.asarray(f.normals),
+            grid,
+            slab=options.slab,
+            max_tilt=options.max_tilt,
+        )
+
+    thumb = cut(gset.thumb)
+    ok = np.ones(len(grid), dtype=bool)
+    for fid in dict.fromkeys((gset.finger1, gset.finger2)):
+        ok &= opposed_counts(thumb, cut(fid), angle=options.opposition_angle, minimum=1)
+    good = grid[ok]
+    if len(good) > options.other_heights:
+        good = good[np.round(np.linspace(0, len(good) - 1, options.other_heights)).astype(int)]
+    return nearest_first(good, first)
+
+
+def _retry_set(
+    gset: GraspingSet, first: str, height: float, abduction: float, context: _Context
 ) -> Grasp | str:
-    """The grasp of one set, or the reason there is none."""
-    fit = fit_preshape(gset, features, hand, table, scene, options=options)
+    """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m)
+    and step 6's ``abduction`` (rad; NaN where no aperture was fitted), or ``first``.
+
+    Most often a corner of the wrist error box lifts a digit over a small face or shifts it
+    beside one. The other heights of the feasible range are tried, nearest first, and then,
+    at step 4's height, other abductions of the fingers (unless the options hold it); the
+    grasp found records why the first was rejected. A retried grasp's expanded preshape
+    must also clear the ground by ``ground_clearance`` more than the box's half-height.
+    """
+    if math.isnan(height):
+        return first
+    features, hand, _, _, scene, error, options = context
+    half = 0.5 * options.height_step
+    # A retried height may be nearer the ground than step 4's: there the grasp's
+    # expanded preshape must clear the ground even with the palm the box's half-height low.
+    ground_need = options.ground_clearance + error[2]
+    tries: list[tuple[tuple[float, float], PlanOptions]] = [
+        ((h - half, h + half), options)
+        for h in opposed_heights(gset, features, hand, height, scene.ground_z, options)
+    ]
+    if options.fixed_abduction is None and options.other_abductions > 0:
+        grid = np.linspace(hand.abduction.lower, hand.abduction.upper, options.other_abductions)
+        step = (hand.abduction.upper - hand.abduction.lower) / (4 * options.other_abductions)
+        # Where step 6 found no aperture at all, from the fingers held parallel outwards.
+        fitted = 0.0 if math.isnan(abduction) else abduction
+        tries += [
+            ((height - half, height + half), replace(options, fixed_abduction=float(d)))
+            for d in nearest_first(grid, fitted)
+            if math.isnan(abduction) or abs(d - abduction) >= step
+        ]
+    for within, opts in tries:
+        result, _, _ = _plan_at(gset, context._replace(options=opts), within=within)
+        if isinstance(result, Grasp) and _ground_gap(result, hand, scene) >= ground_need:
+            note = (
+                f"; step 4's aperture plane at {height * 1e3:.1f} mm with step 6's abduction "
+                f"gave no grasp ({first})"
+            )
+            kind = result.strategy.trajectory.value
+            notes = {**result.trajectories, kind: result.trajectories[kind] + note}
+            return replace(result, trajectories=notes)
+    return first
+
+
+def _ground_gap(grasp: Grasp, hand: Hand, scene: Obstacles) -> float:
+    """Least gap (m) between the expanded preshape's links and the ground."""
+    expanded = grasp.joints["expanded"]
+    gaps = clearance_at(hand, expanded.abduction, grasp.wrist_pose, scene, reach=0.0)
+    return float(gaps(expanded.joints[None])[1][0])
+
+
+def _plan_at(
+    gset: GraspingSet, context: _Context, *, within: tuple[float, float] | None = None
+) -> tuple[Grasp | str, float, float]:
+    """The grasp of one set with the aperture plane ``within`` (low, high) m (None: the
+    whole feasible range), or the reason there is none; the plane's height (NaN where no
+    height cuts the set's features) and the abduction (rad; NaN where no aperture was
+    fitted)."""
+    features, hand, task, table, scene, error, options = context
+    fit = fit_preshape(gset, features, hand, table, scene, options=options, within=within)
     if not fit:
-        return fit.reason
+        members = [features[i] for i in dict.fromkeys(gset.ids)]
+        low, high = height_range(members, hand, options=options, ground_z=scene.ground_z)
+        if within is not None or low > high:
+            return fit.reason, math.nan, math.nan
+        step4 = choose_height(members, 0, low, high, options=options)
+        return fit.reason, math.nan if step4 is None else step4, math.nan
     assert fit.joints is not None  # a feasible fit has every array
     assert fit.T_world_palm is not None
     assert fit.projected is not None
@@ -230,7 +357,8 @@ def _plan_set(
     }
     chosen, notes = choose_trajectory(outcomes)
     if chosen is None:
-        return "; ".join(f"{k.value.upper()}: {o.reason}" for k, o in outcomes.items())
+        reason = "; ".join(f"{k.value.upper()}: {o.reason}" for k, o in outcomes.items())
+        return reason, fit.height, fit.abduction
     assert chosen.grasp is not None
     assert chosen.expanded is not None
     assert chosen.contacts is not None
@@ -280,7 +408,7 @@ def _plan_set(
         projected_total=float(np.sqrt(np.sum(fit.projected**2))),
         actual_total=chosen.actual_total,
     )
-    return Grasp(
+    grasp = Grasp(
         strategy=Strategy(task, chosen.kind),
         grasping_set=gset,
         wrist_pose=fit.T_world_palm,
@@ -302,6 +430,7 @@ def _plan_set(
         trajectories={k.value: note for k, note in notes.items()},
         score=deviation / options.deviation_scale + min(mu, 1e6),
     )
+    return grasp, fit.height, fit.abduction
 
 
 def _ground_shortfall(
