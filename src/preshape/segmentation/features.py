@@ -27,6 +27,8 @@ _MAX_FIT_POINTS = 2000
 _MIN_COS = 0.1
 # Points of a later view within this many grid spacings of an earlier view's are counted once.
 _OVERLAP_PIXELS = 1.5
+# Slack (m) on the grid's distance bounds, far above the rounding of world points.
+_SLACK = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,7 +85,12 @@ class Group:
 
 def region_boundary(mask: BoolArray) -> BoolArray:
     """(H, W) bool, the pixels of ``mask`` (H, W) with a 4-neighbour outside it or the grid."""
-    out: BoolArray = mask & ~ndimage.binary_erosion(mask, structure=_FOUR, border_value=0)
+    # The 4-neighbour erosion by shifted slices: a fraction of binary_erosion's time.
+    inner = np.zeros_like(mask)
+    inner[1:-1, 1:-1] = (
+        mask[1:-1, 1:-1] & mask[:-2, 1:-1] & mask[2:, 1:-1] & mask[1:-1, :-2] & mask[1:-1, 2:]
+    )
+    out: BoolArray = mask & ~inner
     return out
 
 
@@ -114,26 +121,60 @@ def refit_group(patches: list[Patch], views: dict[int, ViewData], *, fit_sigmas:
     return Group(masks=masks, surface=best[0] if best else largest.surface)
 
 
-def fingertip_opening(points: FloatArray, mask: BoolArray, *, radius: float) -> BoolArray:
+def fingertip_opening(
+    points: FloatArray, mask: BoolArray, *, radius: float, spacing: float | None = None
+) -> BoolArray:
     """Opening of the region ``mask`` (H, W) of a view by a disk of ``radius`` (m) in 3-D.
+
+    A pixel is core (eroded) when no boundary point is within ``radius`` of its point, and
+    covered when it is core or a core point is within ``radius`` of it.
 
     Args:
         points: (H, W, 3) float, the view's world points (m).
         mask: (H, W) bool, the region.
+        radius: the fingertip's radius (m).
+        spacing: the grid spacing (m) of an orthographic view, or None. Two points of such a
+            view are then at least ``spacing`` times their pixels' distance apart in 3-D (their
+            depths only add to it), so only the pixels near the region's edge, and the core
+            pixels near the non-core ones, take part in the nearest-point queries. A pinhole
+            view's grid gives no such bound: pass None and every pixel takes part.
     Returns:
         (H, W) bool, the region's pixels that a fingertip disk lying inside it can cover.
     """
-    boundary = region_boundary(mask)
-    inside = points[mask]
-    dist, _ = cKDTree(points[boundary]).query(inside, distance_upper_bound=radius)
-    core = ~np.isfinite(dist)
     out = np.zeros_like(mask)
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return out
+    box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+    region, pts = mask[box], points[box]
+    boundary = region_boundary(region)
+    # Within a square of this half-width (pixels) lie all pixels less than a radius from a
+    # pixel in 3-D; the slack keeps a pair at the radius itself to the exact query.
+    reach = None if spacing is None else int(np.ceil((radius + _SLACK) / spacing)) - 1
+
+    def near(targets: BoolArray) -> BoolArray:
+        """The region's pixels that may lie within the radius of a ``targets`` pixel."""
+        if reach is None:
+            return region
+        close: BoolArray = region & ndimage.maximum_filter(targets, size=2 * reach + 1)
+        return close
+
+    # Erosion: the pixels with a boundary point within the radius are not core.
+    band = near(boundary)
+    dist, _ = cKDTree(pts[boundary]).query(pts[band], distance_upper_bound=radius)
+    edge = np.zeros_like(region)
+    edge[band] = np.isfinite(dist)
+    core = region & ~edge
     if not core.any():
         return out
-    near, _ = cKDTree(inside[core]).query(inside[~core], distance_upper_bound=radius)
     covered = core.copy()
-    covered[~core] = np.isfinite(near)
-    out[mask] = covered
+    if edge.any():
+        # Dilation: a non-core pixel is covered when a core point is within the radius.
+        sources = core & near(edge)
+        if sources.any():
+            dist, _ = cKDTree(pts[sources]).query(pts[edge], distance_upper_bound=radius)
+            covered[edge] = np.isfinite(dist)
+    out[box] = covered
     return out
 
 
@@ -145,13 +186,92 @@ def oriented_normals(surface: Surface, view: ViewData, mask: BoolArray) -> Float
     return out
 
 
+def overlapping(
+    points: FloatArray,
+    regions: list[tuple[int, BoolArray]],
+    views: dict[int, ViewData],
+    *,
+    radius: float,
+) -> BoolArray:
+    """(N,) bool, the ``points`` (N, 3) within ``radius`` (m) of a point of ``regions``.
+
+    Args:
+        points: (N, 3) float, world points (m).
+        regions: (view id, (H, W) bool mask) pairs, regions of ``views``.
+        radius: the distance (m); a point at exactly that distance overlaps.
+    """
+    # Settled on each orthographic view's grid; distances within the slack of the radius,
+    # and pinhole views, are left to a nearest-point query.
+    near = np.zeros(len(points), dtype=bool)
+    unsure = np.zeros(len(points), dtype=bool)
+    for v, mask in regions:
+        if views[v].scan.intrinsics is not None:
+            unsure[:] = True
+            break
+        view_near, view_unsure = _grid_overlap(points, views[v], mask, radius=radius)
+        near |= view_near
+        unsure |= view_unsure
+    unsure &= ~near
+    if unsure.any():
+        regions_points = np.concatenate([views[v].points[m] for v, m in regions])
+        d, _ = cKDTree(regions_points).query(points[unsure])
+        near[unsure] = d <= radius
+    return near
+
+
+def _grid_overlap(
+    points: FloatArray, view: ViewData, mask: BoolArray, *, radius: float
+) -> tuple[BoolArray, BoolArray]:
+    """(N,) bool twice: the ``points`` (N, 3) surely within ``radius`` (m) of a pixel of
+    ``mask`` in the orthographic ``view``, and those within the slack of the radius.
+
+    Only the pixels around a point's projection onto the grid can be within the radius: the
+    3-D distance is never shorter than the projected one (see :func:`fingertip_opening`).
+    """
+    R, t = view.scan.T_world_sensor[:3, :3], view.scan.T_world_sensor[:3, 3]
+    # In the sensor frame pixel (r, c) is at origin + spacing * (c, r) and at its depth.
+    sensor = (points - t) @ R
+    start = view.scan.origin + view.spacing * np.array([view.window[1].start, view.window[0].start])
+    grid = (sensor[:, :2] - start) / view.spacing
+    steps = np.arange(int(np.floor(2 * radius / view.spacing)) + 2)
+    # The mask's depths, infinite off it and on a margin that out-of-grid pixels clip to.
+    pad = len(steps)
+    depth = np.pad(
+        np.where(mask, view.scan.depth[view.window], np.inf), pad, constant_values=np.inf
+    )
+
+    def closest(which: IntArray, first: IntArray, steps: IntArray) -> FloatArray:
+        """Distances (m) from the points ``which`` to the nearest pixel of the mask in the
+        square of ``steps`` from pixel ``first`` (column, row) on."""
+        cols = np.clip(first[:, 0, None] + steps + pad, 0, depth.shape[1] - 1)
+        rows = np.clip(first[:, 1, None] + steps + pad, 0, depth.shape[0] - 1)
+        g = grid[which]
+        across = ((g[:, 0, None] - (cols - pad)) * view.spacing) ** 2
+        along = ((g[:, 1, None] - (rows - pad)) * view.spacing) ** 2
+        dz = depth[rows[:, :, None], cols[:, None, :]] - sensor[which, 2, None, None]
+        out: FloatArray = np.sqrt(
+            (along[:, :, None] + across[:, None, :] + dz * dz).min(axis=(1, 2))
+        )
+        return out
+
+    # Most points overlap at the pixel they fall on; the others search the square.
+    every = np.arange(len(points))
+    near = closest(every, np.rint(grid).astype(np.int64), steps[:1]) < radius - _SLACK
+    rest = every[~near]
+    d = closest(rest, np.floor(grid[rest] - radius / view.spacing).astype(np.int64), steps)
+    near[rest] = d < radius - _SLACK
+    unsure = np.zeros_like(near)
+    unsure[rest] = np.abs(d - radius) <= _SLACK
+    return near, unsure
+
+
 def build_feature(
     feature_id: int, group: Group, views: dict[int, ViewData], masks: dict[int, BoolArray]
 ) -> Feature:
     """The feature of ``group`` restricted to ``masks`` (view id -> (H, W) bool)."""
     points, normals, view_ids, boundary = [], [], [], []
     area = 0.0
-    counted: list[FloatArray] = []
+    counted: list[tuple[int, BoolArray]] = []
     for v, mask in masks.items():
         if not mask.any():
             continue
@@ -161,10 +281,11 @@ def build_feature(
         cos = np.maximum(np.abs(np.einsum("ij,ij->i", n, view.toward[mask])), _MIN_COS)
         pixel_area = view.pixel_area[mask] / cos
         if counted:
-            d, _ = cKDTree(np.concatenate(counted)).query(p)
-            pixel_area = pixel_area[d > _OVERLAP_PIXELS * view.spacing]
+            pixel_area = pixel_area[
+                ~overlapping(p, counted, views, radius=_OVERLAP_PIXELS * view.spacing)
+            ]
         area += float(pixel_area.sum())
-        counted.append(p)
+        counted.append((v, mask))
         points.append(p)
         normals.append(n)
         view_ids.append(np.full(len(p), v, dtype=np.int64))

@@ -95,7 +95,12 @@ def segment(
     disk = np.pi * options.fingertip_radius**2
     opened = [
         {
-            v: fingertip_opening(views[v].points, m, radius=options.fingertip_radius)
+            v: fingertip_opening(
+                views[v].points,
+                m,
+                radius=options.fingertip_radius,
+                spacing=views[v].spacing if views[v].scan.intrinsics is None else None,
+            )
             if whole[i].area >= disk
             else np.zeros_like(m)
             for v, m in g.masks.items()
