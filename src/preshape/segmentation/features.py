@@ -147,34 +147,47 @@ def fingertip_opening(
         return out
     box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
     region, pts = mask[box], points[box]
-    boundary = region_boundary(region)
-    # Within a square of this half-width (pixels) lie all pixels less than a radius from a
-    # pixel in 3-D; the slack keeps a pair at the radius itself to the exact query.
-    reach = None if spacing is None else int(np.ceil((radius + _SLACK) / spacing)) - 1
-
-    def near(targets: BoolArray) -> BoolArray:
-        """The region's pixels that may lie within the radius of a ``targets`` pixel."""
-        if reach is None:
-            return region
-        close: BoolArray = region & ndimage.maximum_filter(targets, size=2 * reach + 1)
-        return close
-
     # Erosion: the pixels with a boundary point within the radius are not core.
-    band = near(boundary)
-    dist, _ = cKDTree(pts[boundary]).query(pts[band], distance_upper_bound=radius)
-    edge = np.zeros_like(region)
-    edge[band] = np.isfinite(dist)
+    edge = _within(pts, region, region_boundary(region), radius=radius, spacing=spacing)
     core = region & ~edge
     if not core.any():
         return out
-    covered = core.copy()
-    if edge.any():
-        # Dilation: a non-core pixel is covered when a core point is within the radius.
-        sources = core & near(edge)
-        if sources.any():
-            dist, _ = cKDTree(pts[sources]).query(pts[edge], distance_upper_bound=radius)
-            covered[edge] = np.isfinite(dist)
-    out[box] = covered
+    # Dilation: a non-core pixel is covered when a core point is within the radius.
+    out[box] = core | _within(pts, edge, core, radius=radius, spacing=spacing)
+    return out
+
+
+def _within(
+    points: FloatArray,
+    which: BoolArray,
+    targets: BoolArray,
+    *,
+    radius: float,
+    spacing: float | None,
+) -> BoolArray:
+    """(H, W) bool, the ``which`` pixels whose point has a point of the ``targets`` pixels
+    nearer than ``radius`` (m); ``points`` (H, W, 3) and ``spacing`` as for
+    :func:`fingertip_opening`."""
+    out = np.zeros_like(which)
+    unsure = which
+    if spacing is not None:
+        # On the grid: the 3-D distance to the nearest target pixel of the grid bounds the
+        # nearest one from above, the grid distance times the spacing from below. Only
+        # the pixels between the bounds, or within the slack of the radius, are queried.
+        grid, (rows, cols) = ndimage.distance_transform_edt(~targets, return_indices=True)
+        diff = points[rows[which], cols[which]] - points[which]
+        sure = np.zeros_like(which)
+        sure[which] = np.sqrt(np.einsum("ij,ij->i", diff, diff)) < radius - _SLACK
+        out |= sure
+        unsure = which & ~sure & (grid * spacing < radius + _SLACK)
+        if not unsure.any():
+            return out
+        # Only targets within the radius on the grid can be within it in 3-D.
+        reach = int(np.ceil((radius + _SLACK) / spacing))
+        targets = targets & ndimage.maximum_filter(unsure, size=2 * reach + 1)
+    if targets.any():
+        dist, _ = cKDTree(points[targets]).query(points[unsure], distance_upper_bound=radius)
+        out[unsure] = np.isfinite(dist)
     return out
 
 
