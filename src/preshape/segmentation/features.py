@@ -94,16 +94,25 @@ def region_boundary(mask: BoolArray) -> BoolArray:
     return out
 
 
+def pixels(values: FloatArray, mask: BoolArray) -> FloatArray:
+    """``values[mask]`` for ``values`` (H, W, ...) C-contiguous and ``mask`` (H, W): the
+    mask's pixels in row-major order, gathered by index (several times faster)."""
+    out: FloatArray = np.take(
+        values.reshape(mask.size, *values.shape[2:]), np.flatnonzero(mask), axis=0
+    )
+    return out
+
+
 def refit_group(patches: list[Patch], views: dict[int, ViewData], *, fit_sigmas: float) -> Group:
     """One model for the union of ``patches``: the lowest order within the RMS limit."""
     masks: dict[int, BoolArray] = {}
     for p in patches:
         masks[p.view_id] = masks.get(p.view_id, np.zeros_like(p.mask)) | p.mask
-    pts = np.concatenate([views[v].points[m] for v, m in masks.items()])
-    nrm = np.concatenate([views[v].normals[m] for v, m in masks.items()])
+    pts = np.concatenate([pixels(views[v].points, m) for v, m in masks.items()])
+    nrm = np.concatenate([pixels(views[v].normals, m) for v, m in masks.items()])
     step = -(-len(pts) // _MAX_FIT_POINTS)
     sample, sample_n = pts[::step], nrm[::step]
-    sig = np.concatenate([views[v].point_sigma[m] for v, m in masks.items()])
+    sig = np.concatenate([pixels(views[v].point_sigma, m) for v, m in masks.items()])
     limit = rms_limit(sig, fit_sigmas)
     best: tuple[Surface, float] | None = None
     largest = max(patches, key=lambda p: int(p.mask.sum()))
@@ -146,7 +155,7 @@ def fingertip_opening(
     if len(rows) == 0:
         return out
     box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
-    region, pts = mask[box], points[box]
+    region, pts = mask[box], np.ascontiguousarray(points[box])
     # Erosion: the pixels with a boundary point within the radius are not core.
     edge = _within(pts, region, region_boundary(region), radius=radius, spacing=spacing)
     core = region & ~edge
@@ -175,7 +184,8 @@ def _within(
         # nearest one from above, the grid distance times the spacing from below. Only
         # the pixels between the bounds, or within the slack of the radius, are queried.
         grid, (rows, cols) = ndimage.distance_transform_edt(~targets, return_indices=True)
-        diff = points[rows[which], cols[which]] - points[which]
+        nearest = pixels(rows, which) * which.shape[1] + pixels(cols, which)
+        diff = np.take(points.reshape(-1, 3), nearest, axis=0) - pixels(points, which)
         sure = np.zeros_like(which)
         sure[which] = np.sqrt(np.einsum("ij,ij->i", diff, diff)) < radius - _SLACK
         out |= sure
@@ -186,17 +196,23 @@ def _within(
         reach = int(np.ceil((radius + _SLACK) / spacing))
         targets = targets & ndimage.maximum_filter(unsure, size=2 * reach + 1)
     if targets.any():
-        dist, _ = cKDTree(points[targets]).query(points[unsure], distance_upper_bound=radius)
+        dist, _ = cKDTree(pixels(points, targets)).query(
+            pixels(points, unsure), distance_upper_bound=radius
+        )
         out[unsure] = np.isfinite(dist)
     return out
 
 
-def oriented_normals(surface: Surface, view: ViewData, mask: BoolArray) -> FloatArray:
-    """(N, 3) float, the surface's unit normals at the region's points, towards the sensor."""
-    n = surface.normals_at(view.points[mask])
-    sign = np.sign(np.einsum("ij,ij->i", n, view.toward[mask]))
+def oriented_normals(
+    surface: Surface, points: FloatArray, toward: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The surface's unit normals (N, 3) at ``points`` (N, 3), towards the sensor, and the
+    cosines (N,) between them and ``toward`` (N, 3), the unit directions to the sensor."""
+    n = surface.normals_at(points)
+    sign = np.sign(np.einsum("ij,ij->i", n, toward))
     out: FloatArray = n * np.where(sign == 0, 1.0, sign)[:, None]
-    return out
+    cos: FloatArray = np.abs(np.einsum("ij,ij->i", out, toward))
+    return out, cos
 
 
 def overlapping(
@@ -226,7 +242,7 @@ def overlapping(
         unsure |= view_unsure
     unsure &= ~near
     if unsure.any():
-        regions_points = np.concatenate([views[v].points[m] for v, m in regions])
+        regions_points = np.concatenate([pixels(views[v].points, m) for v, m in regions])
         d, _ = cKDTree(regions_points).query(points[unsure])
         near[unsure] = d <= radius
     return near
@@ -289,10 +305,9 @@ def build_feature(
         if not mask.any():
             continue
         view = views[v]
-        p = view.points[mask]
-        n = oriented_normals(group.surface, view, mask)
-        cos = np.maximum(np.abs(np.einsum("ij,ij->i", n, view.toward[mask])), _MIN_COS)
-        pixel_area = view.pixel_area[mask] / cos
+        p = pixels(view.points, mask)
+        n, cos = oriented_normals(group.surface, p, pixels(view.toward, mask))
+        pixel_area = pixels(view.pixel_area, mask) / np.maximum(cos, _MIN_COS)
         if counted:
             pixel_area = pixel_area[
                 ~overlapping(p, counted, views, radius=_OVERLAP_PIXELS * view.spacing)
@@ -302,7 +317,7 @@ def build_feature(
         points.append(p)
         normals.append(n)
         view_ids.append(np.full(len(p), v, dtype=np.int64))
-        boundary.append(view.points[region_boundary(mask)])
+        boundary.append(pixels(view.points, region_boundary(mask)))
     pts = np.concatenate(points)
     nrm = np.concatenate(normals)
     params = dict(group.surface.params())
