@@ -5,7 +5,8 @@ level), segments it, and compares each view's labels with the ground truth (Hoov
 T = 0.8). Prints: the share of true surfaces seen over at least 200 mm² in a view that are
 correctly detected, the under-segmentation count, the mean angle error between adjacent
 correctly detected planes, the worst relative radius error of detected spheres and cylinders,
-the median time of one 100 x 100 view and how the time grows up to 640 x 480.
+the median time of one 100 x 100 view, of the paper's two-view cuboid scene (and of its
+features stage) and how the time grows up to 640 x 480.
 
 With ``--seeds S [S ...]`` the accuracy part is repeated for each noise seed set ``S``
 (object ``k`` is scanned with noise seed ``1000 * S + k``; set 0 is the default) and a line
@@ -26,6 +27,7 @@ from preshape.segmentation import segment
 from preshape.segmentation.hoover import hoover_compare
 from preshape.sensing.objects import ProceduralObject, procedural_set, sphere
 from preshape.sensing.scan import RangeScan, ScanSet
+from preshape.sensing.scenes import scan_scene
 from preshape.sensing.striper import scan_object
 from timing import median_seconds, report
 
@@ -160,6 +162,13 @@ def timing() -> None:
         worst, worst_cpu = max(worst, seconds), max(worst_cpu, cpu)
     report("segment one 100x100 view: slowest object", worst)
     print(f"    slowest CPU median {worst_cpu * 1e3:.3f} ms")
+    scans = scan_scene("cuboid")
+    report(
+        "segment the cuboid scene (two views)", median_seconds(lambda: segment(scans), repeat=20)
+    )
+    print(f"    CPU median {cpu_median_seconds(lambda: segment(scans), repeat=20) * 1e3:.3f} ms")
+    stage = [segment(scans).timings["features"] for _ in range(20)]
+    report("    of which the features stage", float(np.median(stage)))
     obj = sphere(0.03)
     for shape, pixel in (((100, 100), 0.8e-3), ((240, 320), 0.3e-3), ((480, 640), 0.15e-3)):
         view = fitted_view(obj, shape, pixel)

@@ -21,7 +21,6 @@ from preshape.segmentation.models import ORDER, FitFailure, Kind, Surface, fit, 
 from preshape.segmentation.view import ViewData, rms_limit
 from preshape.sensing.scan import BoolArray, FloatArray, IntArray
 
-_FOUR = ndimage.generate_binary_structure(2, 1)
 _MAX_FIT_POINTS = 2000
 # A pixel seen nearly edge-on would claim an unbounded area; cap the foreshortening.
 _MIN_COS = 0.1
@@ -95,8 +94,9 @@ def region_boundary(mask: BoolArray) -> BoolArray:
 
 
 def pixels(values: FloatArray, mask: BoolArray) -> FloatArray:
-    """``values[mask]`` for ``values`` (H, W, ...) C-contiguous and ``mask`` (H, W): the
-    mask's pixels in row-major order, gathered by index (several times faster)."""
+    """``values[mask]`` for ``values`` (H, W, ...) and ``mask`` (H, W): the mask's pixels in
+    row-major order, gathered by index, several times faster than by the boolean mask (for a
+    C-contiguous ``values``; another is copied first)."""
     out: FloatArray = np.take(
         values.reshape(mask.size, *values.shape[2:]), np.flatnonzero(mask), axis=0
     )
