@@ -184,12 +184,11 @@ def _within(
         # nearest one from above, the grid distance times the spacing from below. Only
         # the pixels between the bounds, or within the slack of the radius, are queried.
         grid, (rows, cols) = ndimage.distance_transform_edt(~targets, return_indices=True)
-        nearest = pixels(rows, which) * which.shape[1] + pixels(cols, which)
-        diff = np.take(points.reshape(-1, 3), nearest, axis=0) - pixels(points, which)
-        sure = np.zeros_like(which)
-        sure[which] = np.sqrt(np.einsum("ij,ij->i", diff, diff)) < radius - _SLACK
-        out |= sure
-        unsure = which & ~sure & (grid * spacing < radius + _SLACK)
+        band = which & (grid * spacing < radius + _SLACK)
+        nearest = pixels(rows, band) * which.shape[1] + pixels(cols, band)
+        diff = np.take(points.reshape(-1, 3), nearest, axis=0) - pixels(points, band)
+        out[band] = np.sqrt(np.einsum("ij,ij->i", diff, diff)) < radius - _SLACK
+        unsure = band & ~out
         if not unsure.any():
             return out
         # Only targets within the radius on the grid can be within it in 3-D.
