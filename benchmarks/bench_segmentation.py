@@ -153,7 +153,7 @@ def timing() -> None:
     report(
         "segment the cuboid scene (two views)", median_seconds(lambda: segment(scans), repeat=20)
     )
-    print(f"    CPU median {cpu_median_seconds(lambda: segment(scans), repeat=20) * 1e3:.3f} ms")
+    print(f"    CPU median {median_cpu_seconds(lambda: segment(scans), repeat=20) * 1e3:.3f} ms")
     stage = [segment(scans).timings["features"] for _ in range(20)]
     report("    of which the features stage", float(np.median(stage)))
     obj = sphere(0.03)
