@@ -18,6 +18,7 @@ from preshape.bench import (
     naive_grasp,
     run_benchmark,
     run_object,
+    summarise,
     write_report,
 )
 from preshape.bench.run import RESULTS, read_results
@@ -186,6 +187,15 @@ def test_report_files_are_written(tmp_path: Path, full: list[dict[str, object]])
     all_six = [all(t["gravity"].values()) for t in zero]
     assert any(all_six)
     assert summary["variants"]["planned"]["gravity_zero_error"] == sum(all_six) / len(all_six)
+    # Results written without the gravity test (an older run resumed) still report.
+    older = json.loads(json.dumps(full))
+    for rec in older:
+        for r in rec["results"]:
+            for t in r["trials"]:
+                del t["gravity"]
+    rates = summarise(older, wrist_error=CONFIG.wrist_error)["variants"]["planned"]
+    assert rates["gravity_zero_error"] is None
+    assert rates["zero_error"] == summary["variants"]["planned"]["zero_error"]
     data = json.loads((tmp_path / "report.json").read_text())
     assert data["config"]["trials"] == 1
     markdown = (tmp_path / "report.md").read_text()

@@ -95,7 +95,7 @@ def _dome(centre: FloatArray, radius: float) -> Patch:
 def test_a_curved_feature_opposes_a_face_seen_across_it_despite_a_steep_mean_normal() -> None:
     dome = _dome(np.array([0.0, 0.0, 0.03]), 0.03)
     mean = dome.normals.mean(axis=0)
-    assert math.atan2(mean[2], math.hypot(mean[0], mean[1])) > TILT  # the old test's "tilted"
+    assert math.atan2(mean[2], math.hypot(mean[0], mean[1])) > TILT  # tilted by a mean-normal test
     ys, zs = np.meshgrid(np.linspace(-0.01, 0.01, 5), np.linspace(0.02, 0.04, 5))
     face = np.stack([np.full(ys.size, 0.03), ys.ravel(), zs.ravel()], 1)
     plane = Patch(1, "plane", face, np.tile([1.0, 0.0, 0.0], (len(face), 1)))

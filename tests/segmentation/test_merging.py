@@ -1,10 +1,9 @@
 """Curved surfaces seen by the two views merge into one feature."""
 
 import numpy as np
-import pytest
 import trimesh
 
-from preshape.segmentation import merging, segment
+from preshape.segmentation import SegmentOptions, segment
 from preshape.sensing.striper import scan_mesh
 
 
@@ -19,8 +18,8 @@ def _egg(taper: float) -> trimesh.Trimesh:
     return trimesh.Trimesh(v, mesh.faces)
 
 
-def _views_per_feature() -> list[tuple[int, ...]]:
-    features = segment(scan_mesh(_egg(0.1), source="egg")).features
+def _views_per_feature(options: SegmentOptions | None = None) -> list[tuple[int, ...]]:
+    features = segment(scan_mesh(_egg(0.1), source="egg"), options=options).features
     return [tuple(int(v) for v in np.unique(f.view_ids)) for f in features]
 
 
@@ -28,8 +27,6 @@ def test_the_two_views_of_an_egg_are_one_curved_feature() -> None:
     assert _views_per_feature() == [(0, 1)]
 
 
-def test_without_the_cross_view_slack_the_egg_splits_by_view(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    monkeypatch.setattr(merging, "CROSS_VIEW_SLACK", 1.0)
-    assert sorted(_views_per_feature()) == [(0,), (1,)]
+def test_without_the_cross_view_slack_the_egg_splits_by_view() -> None:
+    options = SegmentOptions(cross_view_slack=1.0)
+    assert sorted(_views_per_feature(options)) == [(0,), (1,)]

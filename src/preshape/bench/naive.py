@@ -7,14 +7,11 @@ from numpy.typing import NDArray
 
 from preshape.errors import SimError
 from preshape.hand import Hand, Preshape, TrajectoryKind, digit_frames, forward_kinematics
+from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import preshape_table
 from preshape.sim import PlannedGrasp
 
 FloatArray = NDArray[np.float64]
-
-
-#: Clearance (m) of the digits from the ground along the baseline's closure, as the planner's.
-GROUND_CLEARANCE = 0.002
 
 
 def _sweep_depth(hand: Hand, q: FloatArray, delta: float, *, samples: int = 64) -> float:
@@ -34,14 +31,16 @@ def _sweep_depth(hand: Hand, q: FloatArray, delta: float, *, samples: int = 64) 
     return float(np.max(np.where(outside[..., None], depth, -np.inf)))
 
 
-def naive_grasp(hand: Hand, points: FloatArray) -> PlannedGrasp:
+def naive_grasp(
+    hand: Hand, points: FloatArray, *, ground_clearance: float = PlanOptions.ground_clearance
+) -> PlannedGrasp:
     """The baseline for object ``points`` (N, 3) m (the scan, without the table): the palm
     facing down above the points' centroid, thumb-to-finger axis along their narrowest
     horizontal principal direction, the widest MANIPULATION preshape at zero abduction
     (clamped to the hand's limits), and the palm at the height where the tips reach the
     object's mid-height, or higher where the digits would otherwise touch the ground
-    (:data:`GROUND_CLEARANCE`) before their tips cross the palm's centre line; all digits
-    close PROXIMAL."""
+    (by ``ground_clearance`` m, the planner's default) before their tips cross the palm's
+    centre line; all digits close PROXIMAL."""
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 3:
         raise SimError(f"naive grasp: expected (N, 3) object points, N >= 3, got {pts.shape}")
@@ -58,7 +57,7 @@ def naive_grasp(hand: Hand, points: FloatArray) -> PlannedGrasp:
     T = np.eye(4)
     T[:3, 0], T[:3, 1], T[:3, 2] = x_axis, np.cross(z_axis, x_axis), z_axis
     mid = 0.5 * float(pts[:, 2].max())
-    height = max(mid + float(np.mean(tips[:, 2])), _sweep_depth(hand, q, delta) + GROUND_CLEARANCE)
+    height = max(mid + float(np.mean(tips[:, 2])), _sweep_depth(hand, q, delta) + ground_clearance)
     T[:3, 3] = (centre[0], centre[1], height)
     return PlannedGrasp(
         strategy="naive",

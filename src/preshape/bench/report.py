@@ -24,6 +24,11 @@ def _rate(held: list[bool]) -> float | None:
     return sum(held) / len(held) if held else None
 
 
+def _all_six(trials: list[dict[str, Any]]) -> list[bool]:
+    """Whether each trial that has a gravity test held in all six directions."""
+    return [all(t["gravity"].values()) for t in trials if t.get("gravity") is not None]
+
+
 def _variants(records: list[dict[str, Any]], wrist_error: float) -> dict[str, Any]:
     variants: dict[str, Any] = {}
     for variant in VARIANTS:
@@ -35,9 +40,9 @@ def _variants(records: list[dict[str, Any]], wrist_error: float) -> dict[str, An
             len(run[0]["trials"]) - 1 if run else 0 for r in rows if not r["trials"]
         )
         # The gravity test: a trial passes when it held in all six directions (a trial that
-        # did not hold the lift fails all six).
-        gravity_zero = [all(r["trials"][0]["gravity"].values()) for r in run]
-        gravity_sampled = [all(t["gravity"].values()) for r in run for t in r["trials"][1:]]
+        # did not hold the lift fails all six); trials recorded without it are left out.
+        gravity_zero = _all_six([r["trials"][0] for r in run])
+        gravity_sampled = _all_six([t for r in run for t in r["trials"][1:]])
         errors = np.array([np.max(np.abs(t["wrist_error"])) for r in run for t in r["trials"][1:]])
         by_error = []
         for lo, hi in itertools.pairwise(ERROR_BINS):

@@ -17,7 +17,8 @@ class PlanOptions:
             thumb feature and the reverse of some of a finger feature's for the two to be in
             opposition (see :mod:`preshape.planning.sets`).
         max_tilt: largest angle (rad) of a contact normal out of the horizontal aperture plane
-            for a cut point to count as a contact candidate.
+            for a cut point to count as a contact candidate, and for a feature's normal to
+            count in its opposition test.
         slab: half-thickness (m) of the slab about the aperture plane whose points form a
             feature's cut curve.
         height_step: spacing (m) of the candidate aperture plane heights (step 4).
@@ -95,10 +96,9 @@ class PlanOptions:
             if f.name != "fixed_abduction" and value < 0:
                 raise PlanningError(f"option {f.name}: expected zero or more, got {value!r}")
         for name in ("other_heights", "other_abductions"):
-            if not isinstance(getattr(self, name), int):
-                raise PlanningError(
-                    f"option {name}: expected a whole number, got {getattr(self, name)!r}"
-                )
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise PlanningError(f"option {name}: expected a whole number, got {value!r}")
         for name in ("thumb_candidates", "abduction_steps", "position_steps", "bisections"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise PlanningError(

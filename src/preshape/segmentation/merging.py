@@ -6,7 +6,7 @@ point of one lies within a few pixels of the other (coplanar faces apart stay ap
 surfaces within the fitted radius (the two views of a cylinder may meet only at its
 silhouette, where neither sees it). Groups grow by union-find, each merge checked with one fit
 to all the members of both groups. Curved groups seen from different views get
-:data:`CROSS_VIEW_SLACK` times the RMS limit: a real curved surface (a can, a fruit) departs
+``cross_view_slack`` times the RMS limit: a real curved surface (a can, a fruit) departs
 from one quadric more over both of its sides than over the one a view sees, and without the
 merge neither side alone opposes anything.
 """
@@ -26,8 +26,6 @@ _NEAR_PIXELS = 3.0
 _MAX_POINTS = 800
 # Planes further apart in direction than this (cos of 10 degrees) are not tried as one.
 _PLANE_COS = float(np.cos(np.radians(10.0)))
-#: Factor on the RMS limit for merging curved groups that only different views saw.
-CROSS_VIEW_SLACK = 1.5
 
 
 def _sample(arr: FloatArray, limit: int) -> FloatArray:
@@ -35,9 +33,15 @@ def _sample(arr: FloatArray, limit: int) -> FloatArray:
 
 
 def merge_patches(
-    patches: list[Patch], views: dict[int, ViewData], *, fit_sigmas: float
+    patches: list[Patch],
+    views: dict[int, ViewData],
+    *,
+    fit_sigmas: float,
+    cross_view_slack: float,
 ) -> list[list[int]]:
-    """Groups of indices into ``patches`` that are one surface, each group sorted."""
+    """Groups of indices into ``patches`` that are one surface, each group sorted;
+    ``cross_view_slack`` is the factor on the RMS limit for curved groups that only
+    different views saw."""
     n = len(patches)
     parent = list(range(n))
 
@@ -91,7 +95,7 @@ def merge_patches(
             seen_i = {patches[k].view_id for k in members[ri]}
             seen_j = {patches[k].view_id for k in members[rj]}
             if orders[i] > 0 and not seen_i & seen_j:
-                limit *= CROSS_VIEW_SLACK
+                limit *= cross_view_slack
             if isinstance(surface, FitFailure) or rms(surface, union) > limit:
                 continue
             parent[rj] = ri

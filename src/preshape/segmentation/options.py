@@ -34,6 +34,8 @@ class SegmentOptions:
         hk_sigmas: half-width of the zero band of H and K, in noise standard deviations.
         inlier_sigmas: a point joins a surface within this many ``sigma`` of it.
         fit_sigmas: a model fits a region when its RMS residual is at most this many ``sigma``.
+        cross_view_slack: curved patches that only different views saw merge when their
+            union's RMS residual is within this multiple of the ``fit_sigmas`` limit.
         normal_tolerance: a point joins a surface while its measured normal is within this
             angle (rad) of the surface's.
         upgrade_ratio: a higher-order model replaces a lower one when its RMS residual on the
@@ -62,6 +64,7 @@ class SegmentOptions:
     hk_sigmas: float = 2.0
     inlier_sigmas: float = 3.0
     fit_sigmas: float = 1.5
+    cross_view_slack: float = 1.5
     normal_tolerance: float = float(np.radians(25.0))
     upgrade_ratio: float = 0.8
     jump_sigmas: float = 6.0

@@ -87,7 +87,12 @@ def segment(
     t0 = time.perf_counter()
     groups = [
         refit_group([patches[i] for i in g], views, fit_sigmas=options.fit_sigmas)
-        for g in merge_patches(patches, views, fit_sigmas=options.fit_sigmas)
+        for g in merge_patches(
+            patches,
+            views,
+            fit_sigmas=options.fit_sigmas,
+            cross_view_slack=options.cross_view_slack,
+        )
     ]
     t1 = time.perf_counter()
     whole = [build_feature(-1, g, views, g.masks) for g in groups]

@@ -6,9 +6,10 @@ once if a hand geom starts more than 1 mm inside the object or the ground. The d
 close along the planned trajectory — PROXIMAL drives α, DISTAL drives β (γ follows through its
 coupling) — each target ramping to its joint limit until every digit has stalled, on the
 object or at the limit. A digit that stalls on a contact keeps its servo's target a squeeze
-torque beyond where it stopped (1 N·m for a finger; the thumb, which opposes both fingers,
-twice that), and the squeeze settles for 0.2 s. The wrist then rises 10 cm in 1 s and holds 1 s. The
-grasp held when the object rose at least 8 cm and moved less than 2 cm and 15° relative to the
+torque beyond where it stopped, in proportion to its torque limit over the weakest digit's
+(1 N·m for a finger of the built-in hands; the thumb, which opposes both fingers, twice that),
+and the squeeze settles for 0.2 s. The wrist then rises 10 cm in 1 s and holds 1 s. The grasp
+held when the object rose at least 8 cm and moved less than 2 cm and 15° relative to the
 palm during lift and hold. The gravity test starts from the held grasp and turns gravity on the
 object to each of ±x, ±y, ±z (world) in turn; a grasp that did not hold the lift fails all six.
 Everything is deterministic: the same grasp and wrist error give the same result.
@@ -50,8 +51,8 @@ class Protocol:
     ``close_speed`` is the ramp of the driven joints' targets. A digit stalls when it touches
     the object (or the ground) and its driven joint lags its target by ``stall_lag``: its
     target is then set ``squeeze`` N·m beyond where it stopped, scaled for each digit by its
-    actuator's torque limit over a finger's (so the thumb squeezes as hard as the two fingers
-    it opposes). Closure ends
+    actuator's torque limit over the weakest digit's (so a thumb of twice a finger's limit
+    squeezes as hard as the two fingers it opposes). Closure ends
     when every digit has stalled or rests at its joint limit (slower than ``stall_speed``), or
     after ``close_time``; the squeeze lasts ``squeeze_time``.
     """
