@@ -9,7 +9,6 @@ and keeps the rest of the scanned points as obstacles.
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from collections.abc import Sequence
@@ -124,11 +123,9 @@ def _narrowest_width(points: FloatArray) -> float:
     return float(np.min(extent.max(axis=0) - extent.min(axis=0)))
 
 
-@functools.lru_cache(maxsize=16)
 def hand_span(hand: Hand) -> float:
     """The widest object (m) the hand's preshapes can open around: the largest distance
-    between the thumb's and the fingers' tip surfaces at zero abduction (kept for the last
-    few hands, as every plan asks for it)."""
+    between the thumb's and the fingers' tip surfaces at zero abduction."""
     table = preshape_table(hand, Preshape.MANIPULATION, grid=41)
     q = np.broadcast_to(table.joints(table.maximum), (hand.n_digits, hand.n_joints))
     tips = forward_kinematics(hand, q, min(max(0.0, hand.abduction.lower), hand.abduction.upper))

@@ -10,7 +10,6 @@ where that is reachable.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -111,17 +110,9 @@ def feasible(hand: Hand, q: FloatArray) -> NDArray[np.bool_]:
 
 
 def preshape_table(hand: Hand, task: Preshape | str, *, grid: int = 161) -> PreshapeTable:
-    """Tabulate the ``task`` preshape of ``hand`` on ``grid`` samples per free joint.
-
-    A table depends only on its (immutable) hand, task and grid, and every plan of a hand
-    asks for the same ones, so the last few made are kept and handed out again; their arrays
-    are read-only.
-    """
-    return _table(hand, Preshape.parse(task), grid)
-
-
-@functools.lru_cache(maxsize=16)
-def _table(hand: Hand, preshape: Preshape, grid: int) -> PreshapeTable:
+    """Tabulate the ``task`` preshape of ``hand`` on ``grid`` samples per free joint; the
+    table's arrays are read-only."""
+    preshape = Preshape.parse(task)
     free = list(hand.free_joints)
     count = grid if len(free) > 1 else grid * 25
     axes = [np.linspace(hand.lower[i], hand.upper[i], count) for i in free]
