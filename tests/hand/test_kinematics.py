@@ -17,8 +17,10 @@ from preshape.hand import (
     link_capsules,
     load_hand,
     palm_to_world,
+    point_radii,
     radial_offsets,
 )
+from preshape.hand.io import hand_from_dict, hand_to_dict
 
 PAPER = load_hand("paper")
 BARRETT = load_hand("barrett")
@@ -177,3 +179,19 @@ def test_aperture_size_of_the_paper_hand() -> None:
 def test_wrong_joint_shape_is_rejected() -> None:
     with pytest.raises(HandError, match=r"joints: expected shape \(\.\.\., 3, 3\)"):
         forward_kinematics(PAPER, np.zeros((3, 2)), 0.0)
+
+
+def test_point_radii_are_the_links_and_at_the_tip_the_larger_of_link_and_sphere() -> None:
+    description = hand_to_dict(PAPER)
+    for digit, tip in zip(description["digits"], (0.004, 0.010, 0.008), strict=True):
+        digit["tip_radius"] = tip
+        digit["links"][1]["radius"] = 0.006
+    radii = point_radii(hand_from_dict(description))
+    # Links 8, 6, 8 mm: the joints' points carry their links' radii; the tip point the larger
+    # of the 8 mm last link and the 4, 10 and 8 mm tip spheres.
+    expected = [
+        [0.008, 0.006, 0.008, 0.008],
+        [0.008, 0.006, 0.008, 0.010],
+        [0.008, 0.006, 0.008, 0.008],
+    ]
+    np.testing.assert_allclose(radii, expected)

@@ -6,7 +6,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from preshape.errors import SimError
-from preshape.hand import Hand, Preshape, TrajectoryKind, digit_frames, forward_kinematics
+from preshape.hand import (
+    Hand,
+    Preshape,
+    TrajectoryKind,
+    digit_frames,
+    forward_kinematics,
+    point_radii,
+)
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import preshape_table
 from preshape.sim import PlannedGrasp
@@ -24,10 +31,7 @@ def _sweep_depth(hand: Hand, q: FloatArray, delta: float, *, samples: int = 64) 
     points = forward_kinematics(hand, path, delta)  # (S, D, J + 1, 3)
     _, u = digit_frames(hand, delta)
     outside = np.einsum("sdk,dk->sd", points[..., -1, :2], u[:, :2]) > 0.0
-    # Each point's radius: a joint's is its link's, the tip's the tip sphere's.
-    tips = np.array([[d.tip_radius] for d in hand.digits])
-    radii = np.concatenate([hand.link_radii, np.maximum(hand.link_radii[:, -1:], tips)], axis=1)
-    depth = points[..., 2] + radii
+    depth = points[..., 2] + point_radii(hand)
     return float(np.max(np.where(outside[..., None], depth, -np.inf)))
 
 

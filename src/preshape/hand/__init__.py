@@ -17,6 +17,7 @@ from preshape.hand.kinematics import (
     joints_from_free,
     link_capsules,
     palm_to_world,
+    point_radii,
     radial_offsets,
 )
 from preshape.hand.model import Abduction, Coupling, Digit, Hand, Joint, Link
@@ -68,6 +69,7 @@ __all__ = [
     "load_hand",
     "palm_to_world",
     "parse_strategy",
+    "point_radii",
     "radial_offsets",
     "solve_preshape",
     "task_deviation",

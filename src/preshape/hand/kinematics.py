@@ -125,6 +125,17 @@ def link_capsules(hand: Hand, joints: ArrayLike, abduction: ArrayLike) -> Capsul
     )
 
 
+def point_radii(hand: Hand) -> FloatArray:
+    """``(n_digits, n_joints + 1)`` m, how far the hand's surface reaches about each point of
+    :func:`forward_kinematics`: a joint's link's radius, and at the tip the larger of the
+    last link's and the tip sphere's (a capsule's lowest point is at one of its ends)."""
+    tips = np.array([[d.tip_radius] for d in hand.digits])
+    radii: FloatArray = np.concatenate(
+        [hand.link_radii, np.maximum(hand.link_radii[:, -1:], tips)], axis=1
+    )
+    return radii
+
+
 def palm_to_world(T_world_palm: ArrayLike, points: ArrayLike) -> FloatArray:
     """Map palm-frame points ``(..., 3)`` to the world with a rigid ``T_world_palm``.
 

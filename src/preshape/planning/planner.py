@@ -28,6 +28,7 @@ from preshape.hand import (
     aperture_size,
     forward_kinematics,
     load_hand,
+    point_radii,
     task_deviation,
 )
 from preshape.planning.closure import ROLES, choose_trajectory, error_poses, try_trajectory
@@ -444,13 +445,7 @@ def _ground_shortfall(
     t = np.linspace(0.0, 1.0, samples)[:, None, None]
     points = forward_kinematics(hand, start + t * (end - start), grasp.joints["grasp"].abduction)
     world_z = points @ grasp.wrist_pose[2, :3] + grasp.wrist_pose[2, 3]  # (S, D, J + 1)
-    # A capsule's lowest point is at an end: each joint's radius is its link's, the tip's the
-    # larger of its link's and the tip sphere's.
-    tips = np.array([d.tip_radius for d in hand.digits])
-    radii = np.concatenate(
-        [hand.link_radii, np.maximum(hand.link_radii[:, -1], tips)[:, None]], axis=1
-    )
-    clearance = float(np.min(world_z - radii)) - ground_z
+    clearance = float(np.min(world_z - point_radii(hand))) - ground_z
     return max(0.0, error_z - clearance)
 
 
