@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,7 +50,8 @@ class Fit:
     ``projected`` (3,) metres, the projected closure distance of thumb, finger 1, finger 2;
     ``contacts`` (3, 3) metres, where their closure lines meet their features (the surface
     points); ``angles`` (3,) radians between each projected closure and its contact's
-    inward normal. Falsy with NaN arrays and a ``reason`` when the set cannot be fitted.
+    inward normal. Falsy with NaN arrays and a ``reason`` when the set cannot be fitted; such
+    a fit's ``height`` is the one step 4 chose first (NaN when it chose none).
     """
 
     feasible: bool
@@ -207,7 +208,7 @@ def fit_preshape(
         )
     if within is not None:
         low, high = max(low, within[0]), min(high, within[1])
-    floor = low
+    floor, first = low, math.nan
     for _ in range(3):
         height = choose_height(members, 0, floor, high, options=options)
         if height is None:
@@ -215,10 +216,13 @@ def fit_preshape(
                 False,
                 f"no height between {floor * 1e3:.1f} and {high * 1e3:.1f} mm cuts every "
                 f"feature of {names} in {_MIN_CUT_POINTS} or more points",
+                height=first,
             )
+        if math.isnan(first):
+            first = height
         fit = _fit_at(gset, features, hand, table, height, options=options)
         if not fit:
-            return fit
+            return replace(fit, height=first)
         assert fit.T_world_palm is not None  # a feasible fit carries its pose
         gap = palm_gap(hand, fit.abduction, fit.T_world_palm, obstacles)
         need = float(hand.link_radii.max()) + options.palm_clearance
@@ -232,8 +236,9 @@ def fit_preshape(
                 f"{_depth(fit) * 1e3:.1f} mm below the palm, and the aperture plane cannot "
                 f"rise the {(need - gap) * 1e3:.1f} mm more it needs above "
                 f"{height * 1e3:.1f} mm",
+                height=first,
             )
-    return Fit(False, "the palm meets the object at every height tried")
+    return Fit(False, "the palm meets the object at every height tried", height=first)
 
 
 def _depth(fit: Fit) -> float:
@@ -428,7 +433,8 @@ def _fit_at(
     candidate = int(candidates[c])
     x2 = -thumb_cut.normals[candidate]
     y2 = np.array([x2[1], -x2[0]])
-    b_t = digit_frames(hand, delta)[0][hand.thumb_index]
+    bases, u = digit_frames(hand, delta)
+    b_t = bases[hand.thumb_index]
     origin = thumb_cut.centres[candidate] - (b_t[0] + s_value) * x2 - b_t[1] * y2
     T = np.eye(4)
     T[:3, 0] = [x2[0], x2[1], 0.0]
@@ -440,7 +446,6 @@ def _fit_at(
     projected = t + r
     cosines = [1.0]
     for slot, digit in ((1, hand.finger_indices[0]), (2, hand.finger_indices[1])):
-        _, u = digit_frames(hand, delta)
         w = -(u[digit, 0] * x2 + u[digit, 1] * y2)
         cosines.append(float(-cuts[slot].normals[index[slot]] @ w))
     angles = np.arccos(np.clip(np.array(cosines), -1.0, 1.0))

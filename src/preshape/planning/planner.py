@@ -39,7 +39,7 @@ from preshape.planning.collision import (
     point_slabs,
     touching_point,
 )
-from preshape.planning.fitting import choose_height, fit_preshape, height_range
+from preshape.planning.fitting import fit_preshape, height_range
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable, preshape_table
 from preshape.planning.result import (
@@ -333,12 +333,7 @@ def _plan_at(
     features, hand, task, table, scene, error, options = context
     fit = fit_preshape(gset, features, hand, table, scene, options=options, within=within)
     if not fit:
-        members = [features[i] for i in dict.fromkeys(gset.ids)]
-        low, high = height_range(members, hand, options=options, ground_z=scene.ground_z)
-        if within is not None or low > high:
-            return fit.reason, math.nan, math.nan
-        step4 = choose_height(members, 0, low, high, options=options)
-        return fit.reason, math.nan if step4 is None else step4, math.nan
+        return fit.reason, math.nan if within is not None else fit.height, math.nan
     assert fit.joints is not None  # a feasible fit has every array
     assert fit.T_world_palm is not None
     assert fit.projected is not None
