@@ -21,8 +21,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from preshape.hand import Hand, Trajectory, digit_frames, forward_kinematics
-from preshape.planning.grouping import first_per_key, least_per_key
 from preshape.planning.sets import FeatureLike, FloatArray
+from preshape.sensing.grouping import first_per_cube, least_per_key
 
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
@@ -94,12 +94,7 @@ def obstacles_from(
             normals.append(np.asarray(extra_normals, dtype=float).reshape(-1, 3))
         ids.append(np.full(len(extra), NO_FEATURE, dtype=np.int64))
     p, n, f = np.concatenate(points), np.concatenate(normals), np.concatenate(ids)
-    # Per column: numpy reduces a short axis slowly.
-    cells = [np.floor(p[:, i] / voxel).astype(np.int64) for i in range(3)]
-    cells = [c - c.min() for c in cells]
-    size = [int(c.max()) + 1 for c in cells]
-    keys = (cells[0] * size[1] + cells[1]) * size[2] + cells[2]
-    first = np.sort(first_per_key(keys))
+    first = first_per_cube(p, voxel)
     p, n, f = p[first], n[first], f[first]
     if extra_points is not None and adopt > 0:
         p, n, f = _adopt(p, n, f, adopt)

@@ -17,8 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from preshape.hand import Hand, Preshape, joints_from_free, last_link_angle, task_deviation
-from preshape.planning.grouping import least_per_key
 from preshape.planning.sets import FloatArray
+from preshape.sensing.grouping import least_per_key
 
 _BIN = 2.5e-4  # metres of radial offset per table bin
 _WINDOW = 2e-3  # metres of radial offset about a query searched for a better start

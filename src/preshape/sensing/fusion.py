@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from preshape.errors import SensingError
+from preshape.sensing.grouping import first_per_cube
 from preshape.sensing.normals import DEFAULT_MAX_SLOPE, pixel_normals
-from preshape.sensing.scan import FloatArray, IntArray, PointCloud, ScanSet
+from preshape.sensing.scan import FloatArray, PointCloud, ScanSet
 
 
 def fuse(
@@ -42,7 +43,7 @@ def fuse(
         pixels.append(np.column_stack([rows, cols]).astype(np.int64))
     p, v, px = np.concatenate(points), np.concatenate(view_ids), np.concatenate(pixels)
     if voxel is not None and len(p):
-        first = _first_per_cube(p, voxel)
+        first = first_per_cube(p, voxel)
         p, v, px = p[first], v[first], px[first]
     normals = np.empty_like(p)
     labels = np.empty(len(p), dtype=np.int64)
@@ -58,15 +59,3 @@ def fuse(
     return PointCloud(
         points=p, normals=normals, view_ids=v, labels=labels if labelled else None, pixels=px
     )
-
-
-def _first_per_cube(points: FloatArray, voxel: float) -> IntArray:
-    """(M,) int, ascending indices of the first of ``points`` (N, 3) m in each occupied cube
-    of edge ``voxel`` (m)."""
-    cells = np.floor(points / voxel).astype(np.int64)
-    cells -= cells.min(axis=0)
-    size = cells.max(axis=0) + 1
-    keys = (cells[:, 0] * size[1] + cells[:, 1]) * size[2] + cells[:, 2]
-    _, first = np.unique(keys, return_index=True)
-    out: IntArray = np.sort(first)
-    return out

@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from preshape.planning.grouping import first_per_key, least_per_key, stable_order
+from preshape.sensing.grouping import first_per_key, least_per_key, stable_order
 
 _KEYS = st.lists(st.integers(-5, 5), min_size=0, max_size=60)
 

@@ -1,6 +1,7 @@
 """Selections per integer key: the first entry, or the entry of least value, of each key.
 
-The planner thins points to one per cell and keeps the best sample per bin. A stable sort
+Point clouds are thinned to one point per voxel (fusion, the planner's obstacles) and the
+preshape tables keep the best sample per bin. A stable sort
 does that but is several times slower than numpy's default sort on integers, so the keys are
 made unique by the entry's index (``key * n + index``) and sorted with the default sort:
 entries of one key then come in their original order, as a stable sort leaves them.
@@ -56,3 +57,15 @@ def least_per_key(key: IntArray, value: FloatArray) -> IntArray:
     first[1:] = run[candidate][1:] != run[candidate][:-1]
     chosen: IntArray = order[candidate[first]]
     return chosen
+
+
+def first_per_cube(points: FloatArray, voxel: float) -> IntArray:
+    """(M,) int, ascending indices of the first of ``points`` (N, 3) m in each occupied cube
+    ``floor(p / voxel)`` of edge ``voxel`` (m)."""
+    # Per column: numpy reduces a short axis slowly.
+    cells = [np.floor(points[:, i] / voxel).astype(np.int64) for i in range(3)]
+    cells = [c - c.min() for c in cells]
+    size = [int(c.max()) + 1 for c in cells]
+    keys = (cells[0] * size[1] + cells[1]) * size[2] + cells[2]
+    first: IntArray = np.sort(first_per_key(keys))
+    return first
