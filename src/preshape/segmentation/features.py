@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 
 from preshape.segmentation.growing import Patch
 from preshape.segmentation.models import ORDER, FitFailure, Kind, Surface, fit, rms
-from preshape.segmentation.view import ViewData, rms_limit
+from preshape.segmentation.view import ViewData, bounding_box, rms_limit
 from preshape.sensing.scan import BoolArray, FloatArray, IntArray
 
 _MAX_FIT_POINTS = 2000
@@ -151,10 +151,10 @@ def fingertip_opening(
         (H, W) bool, the region's pixels that a fingertip disk lying inside it can cover.
     """
     out = np.zeros_like(mask)
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    if len(rows) == 0:
+    bounds = bounding_box(mask)
+    if bounds is None:
         return out
-    box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+    box = (slice(bounds[0], bounds[1]), slice(bounds[2], bounds[3]))
     region, pts = mask[box], np.ascontiguousarray(points[box])
     # Erosion: the pixels with a boundary point within the radius are not core.
     edge = _within(pts, region, region_boundary(region), radius=radius, spacing=spacing)

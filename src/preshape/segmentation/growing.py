@@ -22,7 +22,7 @@ from scipy.spatial import cKDTree
 from preshape.segmentation.curvature import FLAT
 from preshape.segmentation.models import ORDER, FitFailure, Plane, Surface, fit, fit_plane, rms
 from preshape.segmentation.options import SegmentOptions
-from preshape.segmentation.view import ViewData, rms_limit
+from preshape.segmentation.view import ViewData, bounding_box, rms_limit
 from preshape.sensing.scan import BoolArray, FloatArray, IntArray
 
 _FOUR = ndimage.generate_binary_structure(2, 1)
@@ -340,11 +340,12 @@ def _core(region: BoolArray, *, radius: float) -> BoolArray:
     (the one farthest from its edge)."""
     # The distance transform within the region's box and a pixel beyond (where the grid has
     # one): the nearest pixel outside the region is never farther out than that.
-    rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
-    r0, c0 = max(int(rows[0]) - 1, 0), max(int(cols[0]) - 1, 0)
-    box = region[r0 : int(rows[-1]) + 2, c0 : int(cols[-1]) + 2]
-    depth = ndimage.distance_transform_edt(box)
-    r, c = np.unravel_index(int(np.argmax(depth)), box.shape)
+    bounds = bounding_box(region, margin=1)
+    if bounds is None:
+        return region.copy()
+    r0, r1, c0, c1 = bounds
+    depth = ndimage.distance_transform_edt(region[r0:r1, c0:c1])
+    r, c = np.unravel_index(int(np.argmax(depth)), depth.shape)
     grid_rows, grid_cols = np.ogrid[: region.shape[0], : region.shape[1]]
     out: BoolArray = region & ((grid_rows - r - r0) ** 2 + (grid_cols - c - c0) ** 2 <= radius**2)
     return out
@@ -359,13 +360,11 @@ def _touching_in_boxes(region: BoolArray, fits: Callable[[_Box], BoolArray]) -> 
     grid's at the cost of the box; otherwise over the whole grid.
     """
     h, w = region.shape
-    rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
     out = np.zeros_like(region)
-    if len(rows) == 0:
+    around = bounding_box(region, margin=_CLAIM_MARGIN)
+    if around is None:
         return out
-    r0, r1 = max(int(rows[0]) - _CLAIM_MARGIN, 0), min(int(rows[-1]) + 1 + _CLAIM_MARGIN, h)
-    c0, c1 = max(int(cols[0]) - _CLAIM_MARGIN, 0), min(int(cols[-1]) + 1 + _CLAIM_MARGIN, w)
-    for box in ((r0, r1, c0, c1), (0, h, 0, w)):
+    for box in (around, (0, h, 0, w)):
         r0, r1, c0, c1 = box
         found = fits(box)
         lab, _ = ndimage.label(found, structure=_FOUR)

@@ -241,6 +241,21 @@ def _point_sigma(
     return np.full(depth.shape, max(across, 1e-6))
 
 
+def bounding_box(mask: BoolArray, *, margin: int = 0) -> tuple[int, int, int, int] | None:
+    """Rows ``[0]:[1]`` and columns ``[2]:[3]`` of the smallest box around the pixels of
+    ``mask`` (H, W), widened by ``margin`` pixels within the grid; None when it has none."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return None
+    h, w = mask.shape
+    return (
+        max(int(rows[0]) - margin, 0),
+        min(int(rows[-1]) + 1 + margin, h),
+        max(int(cols[0]) - margin, 0),
+        min(int(cols[-1]) + 1 + margin, w),
+    )
+
+
 def rms_limit(sigmas: FloatArray, fit_sigmas: float) -> float:
     """Largest RMS residual (m) of a fit to points of noise ``sigmas`` (N,) m."""
     return float(fit_sigmas * np.sqrt(np.mean(sigmas * sigmas)))
