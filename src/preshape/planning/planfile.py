@@ -48,8 +48,7 @@ def _number(value: float) -> float | None:
 
 
 def _pose(T: np.ndarray) -> dict[str, Any]:
-    x, y, z, w = Rotation.from_matrix(T[:3, :3]).as_quat()
-    quaternion = np.array([w, x, y, z])
+    quaternion = Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True)
     if quaternion[0] < 0:
         quaternion = -quaternion
     return {

@@ -79,11 +79,6 @@ def _num(*values: float) -> str:
     return " ".join(f"{float(v):.9g}" for v in values)
 
 
-def _quat_wxyz(R: FloatArray) -> FloatArray:
-    x, y, z, w = Rotation.from_matrix(R).as_quat()
-    return np.array([w, x, y, z])
-
-
 def joint_name(digit: str, joint: str) -> str:
     """The MuJoCo name of ``digit``'s joint ``joint`` (also its actuator's, when free)."""
     return f"{digit}_{joint}"
@@ -172,7 +167,8 @@ def _hand_parts(
     T_world_palm: FloatArray,
     options: SimOptions,
 ) -> None:
-    pos, quat = _num(*T_world_palm[:3, 3]), _num(*_quat_wxyz(T_world_palm[:3, :3]))
+    rotation = Rotation.from_matrix(T_world_palm[:3, :3])
+    pos, quat = _num(*T_world_palm[:3, 3]), _num(*rotation.as_quat(scalar_first=True))
     ET.SubElement(worldbody, "body", name="wrist", mocap="true", pos=pos, quat=quat)
     # The hand is a free body welded to the mocap wrist, so that it moves with a velocity the
     # contact solver sees (a mocap body's jumps would not drag the object by friction).

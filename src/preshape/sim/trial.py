@@ -241,8 +241,7 @@ class _Run:
         hand = sim.hand
         m, d = self.model, self.data
         self.palm_pos = T_world_palm[:3, 3].copy()
-        x, y, z, w = Rotation.from_matrix(T_world_palm[:3, :3]).as_quat()
-        self.palm_quat = np.array([w, x, y, z])
+        self.palm_quat = Rotation.from_matrix(T_world_palm[:3, :3]).as_quat(scalar_first=True)
         d.mocap_pos[sim.wrist_mocap] = self.palm_pos
         d.mocap_quat[sim.wrist_mocap] = self.palm_quat
         hand_qpos = m.joint("hand").qposadr[0]
