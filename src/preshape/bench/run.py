@@ -18,7 +18,7 @@ from preshape.bench.objects import BenchObject
 from preshape.errors import PlanningError, SimError
 from preshape.hand import load_hand
 from preshape.planning import PlanOptions, plan, plan_to_dict
-from preshape.sensing.fusion import fuse
+from preshape.sensing.fusion import TABLE_HEIGHT, fuse
 from preshape.sensing.striper import scan_mesh
 from preshape.sim import (
     PlannedGrasp,
@@ -167,7 +167,7 @@ def run_object(obj: BenchObject, config: BenchConfig) -> dict[str, Any]:
                 best["joints"] = {**best["joints"], "expanded": best["joints"]["preshape"]}
                 _, unexpanded = grasp_from_plan({**data, "grasps": [best]})
                 execute(task, "no-expansion", unexpanded, mu)
-    cloud = fuse(scans, min_height=1e-3)
+    cloud = fuse(scans, min_height=TABLE_HEIGHT)
     execute("-", "naive", naive_grasp(hand, cloud.points), None)
     record["trial_seconds"] = seconds
     return record

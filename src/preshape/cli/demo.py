@@ -29,6 +29,7 @@ from preshape.cli.plan import (
     write_outputs,
 )
 from preshape.hand import digit_frames
+from preshape.planning.planfile import rejection
 from preshape.sensing.scenes import scan_scene, scene_names
 from preshape.viz.plan import format_deviation, plan_hand, range_figure
 
@@ -182,12 +183,6 @@ PAPER: dict[tuple[str, str], PaperResult] = {
         min_friction=0.32,
     ),
 }
-
-
-def rejection(grasp: Mapping[str, Any], trajectory: str) -> str:
-    """The grasp's note on ``trajectory`` when it was rejected, else ""."""
-    note = str(grasp.get("trajectories", {}).get(trajectory, ""))
-    return note if note.startswith("rejected") else ""
 
 
 def register(subparsers: Any) -> None:

@@ -127,6 +127,13 @@ def _grasp(grasp: Grasp, roles: Mapping[str, int]) -> dict[str, Any]:
     }
 
 
+def rejection(grasp: Mapping[str, Any], trajectory: str) -> str:
+    """A plan file grasp's note on ``trajectory`` (``"proximal"`` or ``"distal"``) when that
+    trajectory was rejected, else ""."""
+    note = str(grasp.get("trajectories", {}).get(trajectory, ""))
+    return note if note.startswith("rejected") else ""
+
+
 def joint_values(hand: Hand, joints: Mapping[str, Any]) -> tuple[np.ndarray, float]:
     """One ``joints`` entry of a plan file (``thumb``, ``finger1``, ``finger2``, ``abduction``).
 

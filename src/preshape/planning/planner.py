@@ -64,7 +64,7 @@ from preshape.planning.sets import (
 )
 from preshape.quality import epsilon, force_closure, min_friction
 from preshape.segmentation import SegmentOptions, segment
-from preshape.sensing.fusion import fuse
+from preshape.sensing.fusion import TABLE_HEIGHT, fuse
 from preshape.sensing.readers import read_input
 from preshape.sensing.scan import PointCloud, ScanSet
 from preshape.sensing.scenes import scan_scene, scene_names
@@ -444,13 +444,9 @@ def _ground_shortfall(
     return max(0.0, error_z - clearance)
 
 
-#: Points at or below this height (m) are the table's, not obstacles.
-_TABLE_HEIGHT = 1e-3
-
-
 def _above_table(cloud: PointCloud) -> PointCloud:
-    """The points of ``cloud`` above :data:`_TABLE_HEIGHT`."""
-    keep = cloud.points[:, 2] > _TABLE_HEIGHT
+    """The points of ``cloud`` above :data:`TABLE_HEIGHT`."""
+    keep = cloud.points[:, 2] > TABLE_HEIGHT
     return PointCloud(
         points=cloud.points[keep], normals=cloud.normals[keep], view_ids=cloud.view_ids[keep]
     )
@@ -520,10 +516,9 @@ def plan(
         name, label = data.source or str(source), data.source or kind
         pose, n_views = data.T_world_object, len(data.views)
         # The collision checks keep one point per voxel: fuse (and fit normals to) only those.
-        cloud = fuse(data, min_height=_TABLE_HEIGHT, voxel=(options or PlanOptions()).voxel)
+        cloud = fuse(data, min_height=TABLE_HEIGHT, voxel=(options or PlanOptions()).voxel)
         n_points = sum(
-            int(np.count_nonzero(view.points_world()[..., 2] > _TABLE_HEIGHT))
-            for view in data.views
+            int(np.count_nonzero(view.points_world()[..., 2] > TABLE_HEIGHT)) for view in data.views
         )
     if not segmentation.features:
         raise PlanningError(f"input {label!r}: segmentation found no graspable feature")

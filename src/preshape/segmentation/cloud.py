@@ -14,12 +14,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from preshape.errors import SegmentationError
+from preshape.sensing.fusion import TABLE_HEIGHT
 from preshape.sensing.scan import FloatArray, IntArray, PointCloud, RangeScan, ScanSet
 
 #: Largest virtual grid, in pixels.
 MAX_PIXELS = 4_000_000
-# Points below this height (m) are the table's, not the object's, for the viewing direction.
-_TABLE_HEIGHT = 1e-3
 # Tangent planes steeper than this normal component along the ray are clamped.
 _MIN_NZ = 0.2
 # Cells this many nearest-neighbour distances wide leave few holes in an even sampling.
@@ -70,7 +69,7 @@ def cloud_views(cloud: PointCloud, *, spacing: float | None = None) -> ScanSet:
             dist, _ = cKDTree(pts).query(pts, k=2)
             cell_size = _CELL * float(np.median(dist[:, 1]))
         # The table, when scanned, would tilt the direction towards straight down.
-        off_table = pts[:, 2] > _TABLE_HEIGHT
+        off_table = pts[:, 2] > TABLE_HEIGHT
         normals = cloud.normals[keep][off_table] if off_table.sum() >= 10 else cloud.normals[keep]
         mean = -normals.mean(axis=0)
         norm = float(np.linalg.norm(mean))

@@ -9,6 +9,9 @@ from preshape.sensing.grouping import first_per_cube
 from preshape.sensing.normals import DEFAULT_MAX_SLOPE, pixel_normals
 from preshape.sensing.scan import FloatArray, PointCloud, ScanSet
 
+#: World height (m) at or below which range points are the table's.
+TABLE_HEIGHT = 1e-3
+
 
 def fuse(
     scanset: ScanSet,

@@ -34,14 +34,14 @@ from preshape.hand.io import hand_from_dict
 from preshape.hand.kinematics import digit_frames, forward_kinematics, palm_to_world
 from preshape.hand.model import FloatArray, Hand
 from preshape.hand.trajectory import TrajectoryKind, trajectory
-from preshape.planning.planfile import joint_values
+from preshape.planning.planfile import joint_values, rejection
+from preshape.sensing.fusion import TABLE_HEIGHT
 from preshape.sensing.scan import ScanSet
 
 ROLES = ("thumb", "finger1", "finger2")
 _ROLE_COLOURS = {"thumb": "#b2182b", "finger1": "#2166ac", "finger2": "#1b9e77"}
 _FEATURE_COLOURS = ("#e6ab02", "#66a61e", "#e7298a", "#7570b3", "#a6761d", "#1f78b4")
 _MAX_POINTS = 2500  # object points drawn per view: enough to read the shape, quick to render
-_TABLE_HEIGHT = 1e-3  # metres: range points at or below it are the table's
 
 
 class DrawnFeature(Protocol):
@@ -114,7 +114,7 @@ def grasp_drawing(
     contacts = entry.get("contacts", [])
     other = next(k for k in TrajectoryKind if k is not kind)
     rejected = np.zeros((0, hand.n_digits, 3))
-    if str(entry.get("trajectories", {}).get(other.value, "")).startswith("rejected"):
+    if rejection(entry, other.value):
         q_preshape, _ = joint_values(hand, entry["joints"]["preshape"])
         closing = trajectory(hand, other, q_preshape, abduction=abduction)
         rejected = palm_to_world(T, closing.tips(closing.samples(samples)))
@@ -407,7 +407,7 @@ def range_figure(scans: ScanSet, path: str | Path, *, title: str = "") -> Path:
     everything = [np.zeros((1, 3))]
     for view in scans.views:
         points = view.points_world()[view.valid]
-        points = _thin(points[points[:, 2] > _TABLE_HEIGHT])
+        points = _thin(points[points[:, 2] > TABLE_HEIGHT])
         everything.append(points)
         colour = _VIEW_COLOURS[view.view_id % len(_VIEW_COLOURS)]
         label = f"view {view.view_id}: {view.shape[0]}×{view.shape[1]} pixels"
