@@ -1,11 +1,16 @@
 """Ferrari–Canny grasp quality: the largest ball about the origin in the grasp wrench space.
 
-The grasp wrench space is the convex hull (:class:`scipy.spatial.ConvexHull`, qhull) of
-the wrenches the contacts can apply with bounded normal forces: with the sum of the normal
-forces at most 1 (``"L1"``) it is the hull of all primitive contact wrenches; with each
-normal force at most 1 (``"Linf"``) it is the Minkowski sum of the contacts' own hulls
-(each with the origin). Torques are divided by a characteristic length so that force and
-torque axes are comparable; ε is then in newtons per newton of normal force.
+The grasp wrench space is the convex hull of the wrenches the contacts can apply with
+bounded normal forces: with the sum of the normal forces at most 1 (``"L1"``) it is the hull
+of all primitive contact wrenches; with each normal force at most 1 (``"Linf"``) it is the
+Minkowski sum of the contacts' own hulls (each with the origin). Torques are divided by a
+characteristic length so that force and torque axes are comparable; ε is then in newtons
+per newton of normal force.
+
+The L1 space of three contacts in 3-D has its facets enumerated exactly from the structure
+of the friction cones (:mod:`preshape.quality.hull`); every other space, and any grasp whose
+enumeration cannot certify itself (ties, degenerate faces), goes to qhull
+(:class:`scipy.spatial.ConvexHull`).
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from preshape.quality.contacts import (
     reference_and_length,
     validate_contacts,
 )
+from preshape.quality.hull import HullMeasures, three_contact_hull
 
 NORMS = ("L1", "Linf")
 #: Joggled input: the primitive wrenches of a contact lie in a common low-dimensional flat,
@@ -121,14 +127,24 @@ def epsilon(
     rank = int(np.sum(sing > rank_tol * max(sing[0], 1e-300)))
     if rank < dim:
         return Epsilon(0.0, 0.0, f"the wrench space is flat: rank {rank} of {dim}", norm, scale)
+    measures = None
+    if norm == "L1" and dim == 6 and mu > 0.0:
+        measures = three_contact_hull(generators)
+    if measures is None:
+        measures = _qhull_measures(cloud)
+    if measures.radius <= 0.0:
+        return Epsilon(
+            0.0, measures.volume, "the origin is outside the grasp wrench space", norm, scale
+        )
+    return Epsilon(measures.radius, measures.volume, "", norm, scale)
+
+
+def _qhull_measures(cloud: FloatArray) -> HullMeasures:
+    """Radius about the origin and volume of the hull of ``cloud`` (M, D), full-dimensional,
+    by qhull."""
     hull = ConvexHull(cloud, qhull_options=QHULL_OPTIONS)
     # Facet equations are (unit normal, offset) with normal·x + offset <= 0 inside.
-    radius = float(np.min(-hull.equations[:, -1]))
-    if radius <= 0.0:
-        return Epsilon(
-            0.0, float(hull.volume), "the origin is outside the grasp wrench space", norm, scale
-        )
-    return Epsilon(radius, float(hull.volume), "", norm, scale)
+    return HullMeasures(float(np.min(-hull.equations[:, -1])), float(hull.volume))
 
 
 def _minkowski_sum(generators: FloatArray, *, rank_tol: float) -> FloatArray:
