@@ -107,6 +107,22 @@ def cross(a: FloatArray, b: FloatArray) -> FloatArray:
     return out
 
 
+#: The permutations of three indices and their signs, for 3×3 determinants term by term.
+_PERMUTATIONS = np.array([[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]])
+_PERMUTATION_SIGNS = np.array([1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
+
+
+def det3(rows: FloatArray) -> FloatArray:
+    """Determinants (...) of 3×3 matrices (..., 3, 3) by their six terms; faster than
+    :func:`numpy.linalg.det` on many small matrices."""
+    terms = (
+        rows[..., 0, _PERMUTATIONS[:, 0]]
+        * rows[..., 1, _PERMUTATIONS[:, 1]]
+        * rows[..., 2, _PERMUTATIONS[:, 2]]
+    )
+    return np.asarray(terms @ _PERMUTATION_SIGNS, dtype=np.float64)
+
+
 def validate_contacts(points: ArrayLike, normals: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Check contacts and return ``(points (N, 3), unit normals (N, 3))``.
 

@@ -43,6 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from preshape.errors import QualityError
+from preshape.quality.balance import balancing_weights
 from preshape.quality.contacts import (
     ContactWrenches,
     FloatArray,
@@ -159,6 +160,7 @@ def min_friction(
         certified = None
         if use_plane:
             lower = critical_friction(wrenches.normal, wrenches.tangent[:, 0])[0]
+            certified = _wedge_forces(wrenches, mu=lower + tol * max(1.0, lower))
         else:
             start = _flat_forces_bound(p, wrenches.inward)
             lower, certified = _relaxed_lower_bound(wrenches, start=start, tol=tol)
@@ -177,6 +179,16 @@ def min_friction(
     normal, tangential = solution
     forces = wrenches.world_forces(normal, tangential)
     return MinFriction(mu, True, "", forces, use_plane, mu * shrink)
+
+
+def _wedge_forces(wrenches: ContactWrenches, *, mu: float) -> tuple[FloatArray, FloatArray] | None:
+    """Forces ``(normal components (N,), edge forces (N, 2))`` of a planar grasp at
+    friction ``mu`` from the extreme rays of its balanced wedge weights, or None."""
+    edges = wrenches.normal[:, None, :] + mu * wrenches.tangent  # (N, 2, 3)
+    weights = balancing_weights(edges, residual=DUAL_RESIDUAL)
+    if weights is None:
+        return None
+    return weights.sum(axis=1), mu * weights
 
 
 def _infeasible(count: int, planar: bool, reason: str) -> MinFriction:

@@ -36,7 +36,7 @@ from itertools import combinations, permutations
 
 import numpy as np
 
-from preshape.quality.contacts import FloatArray
+from preshape.quality.contacts import FloatArray, det3
 
 #: Margin on the facet parameters (relative to ``α ~ 1``) below which a candidate is a tie.
 FACET_TOL = 1e-9
@@ -116,11 +116,6 @@ class _Tables:
     mixed_sign: FloatArray
     empty_minor: np.ndarray
     empty_sign: FloatArray
-
-
-#: The permutations of three indices and their signs, for 3×3 determinants term by term.
-_PERMUTATIONS = np.array(list(permutations(range(3))))
-_PERMUTATION_SIGNS = np.array([1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
 
 
 def _sub_faces(m: int, code: int) -> list[int]:
@@ -325,13 +320,7 @@ def _volume(null: FloatArray, tables: _Tables, valid: np.ndarray) -> float:
     """
     m = tables.ring.shape[0]
     pair, point = tables.pair, tables.point
-    # 3×3 minors by their six terms: rows (84, 3 rows, 3 columns) at each permutation.
-    rows = null[tables.minors]
-    minors = (
-        rows[:, 0, _PERMUTATIONS[:, 0]]
-        * rows[:, 1, _PERMUTATIONS[:, 1]]
-        * rows[:, 2, _PERMUTATIONS[:, 2]]
-    ) @ _PERMUTATION_SIGNS
+    minors = det3(null[tables.minors])
     # Edge–edge–edge: Σ M[a, b, c] pair[v1, a] pair[v2, b] pair[v3, c].
     inner = (pair @ minors[tables.triple_minor].reshape(3, 9)).reshape(m, 3, 3) @ pair.T
     triple = (pair @ inner).reshape(-1)  # (v1, v2, v3)

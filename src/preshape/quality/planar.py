@@ -16,11 +16,12 @@ solver; :mod:`preshape.quality.friction` confirms its answer with one linear pro
 
 from __future__ import annotations
 
+from functools import cache
 from itertools import combinations
 
 import numpy as np
 
-from preshape.quality.contacts import FloatArray, cross
+from preshape.quality.contacts import FloatArray, cross, det3
 
 
 def critical_friction(
@@ -39,10 +40,13 @@ def critical_friction(
         Relative tolerance of the certificate test.
     """
     count = push.shape[0]
-    candidates = [_same_contact_candidates(push, slide), _three_contact_candidates(push, slide)]
-    mus = np.concatenate([c[0] for c in candidates])
-    rays = np.concatenate([c[1] for c in candidates])
-    lengths = np.linalg.norm(rays, axis=1)
+    constant = np.concatenate([-push, -push])  # the 2N planes P + μ Q
+    linear = np.concatenate([-slide, slide])
+    same_mus, same_rays = _same_contact_candidates(push, slide, constant, linear)
+    triple_mus, triple_rays = _three_contact_candidates(constant, linear, count)
+    mus = np.concatenate([same_mus, triple_mus])
+    rays = np.concatenate([same_rays, triple_rays])
+    lengths = np.sqrt(np.sum(rays * rays, axis=1))
     keep = np.isfinite(mus) & (mus >= 0.0) & (lengths > 0.0)
     mus, rays = mus[keep], rays[keep] / lengths[keep, None]
     if mus.size == 0:
@@ -62,40 +66,51 @@ def critical_friction(
     return float(mus[best]), rays[best]
 
 
-def _planes(push: FloatArray, slide: FloatArray) -> tuple[FloatArray, FloatArray, np.ndarray]:
-    """The 2N planes ``P + μ Q`` (each (2N, 3)) and the contact of each."""
-    constant = np.concatenate([-push, -push])
-    linear = np.concatenate([-slide, slide])
-    owner = np.concatenate([np.arange(push.shape[0])] * 2)
-    return constant, linear, owner
+@cache
+def _pairs_and_triples(count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For ``count`` contacts (read-only): each contact's ray with each plane of another
+    contact as ``(contact (P,), plane (P,))``, and the triples of planes (M, 3) of three
+    different contacts, each contact's plane ``+`` or ``−``."""
+    owner = np.concatenate([np.arange(count)] * 2)
+    contact, plane = np.nonzero(owner[None, :] != np.arange(count)[:, None])
+    contacts = np.array(list(combinations(range(count), 3)), dtype=int).reshape(-1, 3)
+    signs = np.indices((2, 2, 2)).reshape(3, -1).T
+    triples = (contacts[:, None, :] + count * signs[None, :, :]).reshape(-1, 3)
+    for array in (contact, plane, triples):
+        array.flags.writeable = False
+    return contact, plane, triples
 
 
-def _same_contact_candidates(push: FloatArray, slide: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _same_contact_candidates(
+    push: FloatArray, slide: FloatArray, constant: FloatArray, linear: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Ray ``a_i × b_i`` and the μ where a plane of another contact crosses it."""
-    constant, linear, owner = _planes(push, slide)
-    ray = cross(push, slide)  # (N, 3)
-    i, m = np.nonzero(owner[None, :] != np.arange(push.shape[0])[:, None])
-    rays = ray[i]
+    contact, plane, _ = _pairs_and_triples(push.shape[0])
+    rays = cross(push, slide)[contact]
     with np.errstate(divide="ignore", invalid="ignore"):
-        mus = -np.sum(constant[m] * rays, axis=1) / np.sum(linear[m] * rays, axis=1)
+        mus = -np.sum(constant[plane] * rays, axis=1) / np.sum(linear[plane] * rays, axis=1)
     return mus, rays
 
 
-def _three_contact_candidates(push: FloatArray, slide: FloatArray) -> tuple[FloatArray, FloatArray]:
+#: For the 8 ways of taking each of three rows from ``C`` (0) or ``L`` (1): the power of μ
+#: that the determinant of those rows multiplies in ``det(C + μ L)``, as a (8, 4) matrix.
+_ROW_CHOICES = np.indices((2, 2, 2)).reshape(3, -1).T.astype(bool)
+_POWERS = np.eye(4)[_ROW_CHOICES.sum(axis=1)]
+
+
+def _three_contact_candidates(
+    constant: FloatArray, linear: FloatArray, count: int
+) -> tuple[FloatArray, FloatArray]:
     """Roots of ``det[h_j; h_k; h_l](μ)`` for planes of three different contacts, with the
     common ray of the three planes at each root."""
-    count = push.shape[0]
     if count < 3:
         return np.zeros(0), np.zeros((0, 3))
-    constant, linear, _ = _planes(push, slide)
-    contacts = np.array(list(combinations(range(count), 3)))  # (T, 3)
-    signs = np.array(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij")).reshape(3, -1).T
-    planes = (contacts[:, None, :] + count * signs[None, :, :]).reshape(-1, 3)  # (T·8, 3)
-    const, lin = constant[planes], linear[planes]  # (M, 3, 3): rows are planes
-    # det(C + μ L) is a cubic in μ: sample it at four points and solve for its coefficients.
-    samples = np.array([-1.0, 0.0, 1.0, 2.0])
-    dets = np.linalg.det(const[None] + samples[:, None, None, None] * lin[None])  # (4, M)
-    coeffs = np.linalg.solve(np.vander(samples, 4), dets)  # (4, M), highest power first
+    triples = _pairs_and_triples(count)[2]
+    const, lin = constant[triples], linear[triples]  # (M, 3, 3): rows are planes
+    # det(C + μ L) is multilinear in the rows: its coefficients are sums of the
+    # determinants of the rows taken from C or from L.
+    mixed = np.where(_ROW_CHOICES[:, None, :, None], lin[None], const[None])  # (8, M, 3, 3)
+    coeffs = (det3(mixed).T @ _POWERS)[:, ::-1].T  # (4, M), highest power first
     lead = coeffs[0]
     ok = np.abs(lead) > 1e-12 * np.abs(coeffs).max(axis=0)
     companion = np.zeros((int(ok.sum()), 3, 3))
@@ -109,13 +124,6 @@ def _three_contact_candidates(push: FloatArray, slide: FloatArray) -> tuple[Floa
     chosen = np.flatnonzero(ok)[which]
     rows = const[chosen] + mus[:, None, None] * lin[chosen]  # (R, 3, 3)
     # The common ray: the cross product of the two most independent rows.
-    pairs = np.stack(
-        [
-            cross(rows[:, 0], rows[:, 1]),
-            cross(rows[:, 0], rows[:, 2]),
-            cross(rows[:, 1], rows[:, 2]),
-        ],
-        axis=1,
-    )
-    best = np.argmax(np.linalg.norm(pairs, axis=2), axis=1)
+    pairs = cross(rows[:, [0, 0, 1]], rows[:, [1, 2, 2]])
+    best = np.argmax(np.sum(pairs * pairs, axis=2), axis=1)
     return mus, pairs[np.arange(pairs.shape[0]), best]
