@@ -163,7 +163,12 @@ def min_friction(
             certified = _wedge_forces(wrenches, mu=lower + tol * max(1.0, lower))
         else:
             start = _flat_forces_bound(p, wrenches.inward)
-            lower, certified = _relaxed_lower_bound(wrenches, start=start, tol=tol)
+            if p.shape[0] == 3:
+                start, certified = _plane_forces(p, wrenches, start=start, tol=tol)
+            if certified is None:
+                lower, certified = _relaxed_lower_bound(wrenches, start=start, tol=tol)
+            else:
+                lower = start
         if certified is None and np.isfinite(lower):
             programs = _Equilibrium(wrenches, target)
             certified = programs.solve(mu=lower + tol * max(1.0, lower))
@@ -394,6 +399,74 @@ def _flat_forces_bound(points: FloatArray, inward: FloatArray) -> float:
         # cannot both push.
         return float(np.inf)
     return float(np.max(sine / cosine))
+
+
+def _plane_forces(
+    points: FloatArray, wrenches: ContactWrenches, *, start: float, tol: float
+) -> tuple[float, tuple[FloatArray, FloatArray] | None]:
+    """The least friction at which each of three contacts' pyramids meets the plane of the
+    points, and forces ``(normal components (N,), edge forces (N, K))`` at that bound plus
+    ``tol · max(1, μ)`` when they exist there: then the bound is the answer.
+
+    Without external wrench, three contact forces lie in the plane of their points
+    (:func:`_flat_forces_bound`). With a unit normal component, contact i's force is
+    ``u_i + μ q`` for ``q`` in the polygon of its K edge directions ``d_ik``; in the plane
+    when ``q·k = −u_i·k / μ`` (k the plane's normal), which the polygon reaches from
+    ``μ_i = |u_i·k| / max_k(∓ d_ik·k)`` on: a lower bound on the minimum that the pyramid
+    makes tighter than :func:`_flat_forces_bound`'s ``start``. Above it the line cuts the
+    polygon in a segment whose ends bound a wedge of forces in the plane, and
+    :func:`~preshape.quality.balance.balancing_weights` finds balanced forces in the wedges
+    when there are any. Returns ``(start, None)`` where the plane is not fixed or a push is
+    perpendicular to it.
+    """
+    first_side, second_side = points[1] - points[0], points[2] - points[0]
+    axis = cross(first_side, second_side)
+    size = float(np.linalg.norm(axis))
+    if not size > 1e-9 * float(np.linalg.norm(first_side) * np.linalg.norm(second_side)):
+        return start, None
+    k = axis / size
+    rise = wrenches.inward @ k  # (N,): u_i·k
+    along = wrenches.directions @ k  # (N, K): d_ik·k
+    reach = np.max(np.where(rise[:, None] >= 0.0, -along, along), axis=1)
+    if not np.all(reach > 0.0):
+        return start, None
+    bound = max(start, float(np.max(np.abs(rise) / reach)))
+    mu = bound + tol * max(1.0, bound)
+    # Where the line q·k = −u·k / μ crosses the polygon's edges (k, k + 1), going up and down.
+    level = along + (rise / mu)[:, None]  # (N, K): d_ik·k − (−u_i·k / μ)
+    after = np.roll(level, -1, axis=1)
+    up = (level <= 0.0) & (after > 0.0)
+    down = (level > 0.0) & (after <= 0.0)
+    if not (np.all(up.sum(axis=1) == 1) and np.all(down.sum(axis=1) == 1)):
+        return bound, None
+    count, edges = along.shape
+    rows = np.arange(count)
+    first = np.stack([np.argmax(up, axis=1), np.argmax(down, axis=1)], axis=1)  # (N, 2)
+    second = (first + 1) % edges
+    share = level[rows[:, None], first] / (
+        level[rows[:, None], first] - level[rows[:, None], second]
+    )
+    directions = wrenches.directions
+    ends = (1.0 - share)[..., None] * directions[rows[:, None], first] + share[
+        ..., None
+    ] * directions[rows[:, None], second]  # (N, 2, 3)
+    forces = wrenches.inward[:, None, :] + mu * ends  # (N, 2, 3), in the plane
+    e1 = first_side / np.linalg.norm(first_side)
+    e2 = cross(k, e1)
+    arm = points - points.mean(axis=0)
+    torque = cross(arm[:, None, :], forces) @ k / wrenches.length
+    planar = np.concatenate([forces @ np.column_stack([e1, e2]), torque[..., None]], axis=2)
+    weights = balancing_weights(planar, residual=DUAL_RESIDUAL)
+    if weights is None:
+        return bound, None
+    tangential = np.zeros((count, edges))
+    np.add.at(tangential, (rows[:, None], first), mu * weights * (1.0 - share))
+    np.add.at(tangential, (rows[:, None], second), mu * weights * share)
+    normal = weights.sum(axis=1)
+    residual = wrenches.normal.T @ normal + np.einsum("nk,nkd->d", tangential, wrenches.tangent)
+    if np.abs(residual).max() > DUAL_RESIDUAL:
+        return bound, None
+    return bound, (normal, tangential)
 
 
 def _dual_forces(
