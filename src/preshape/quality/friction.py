@@ -13,13 +13,17 @@ change, :mod:`preshape.quality.program`), and it is monotone
 in μ. The solve therefore has up to three parts:
 
 1. A candidate: in a plane, the exact optimum from the grasp's critical twists
-   (:mod:`preshape.quality.planar`); in 3-D, a lower bound from the twists that Farkas'
-   lemma offers as proofs of too little friction, by a Dinkelbach iteration over small
-   linear programs (:func:`_relaxed_lower_bound`). For two or three contacts it starts
-   from the friction that turns each push into the line or plane that their forces must
-   lie in (:func:`_flat_forces_bound`). Its last program, at the bound plus ``tol``, has
-   no such twist, and its dual values are then contact forces at that μ: when they
-   balance with every contact pushing, they make the bound the answer.
+   (:mod:`preshape.quality.planar`), with forces at it plus ``tol`` from the extreme rays
+   of the balanced wedge weights (:mod:`preshape.quality.balance`) when they exist; in
+   3-D, for three contacts, the least friction at which every pyramid meets the plane of
+   the points, with forces in that plane the same way (:func:`_plane_forces`); otherwise
+   a lower bound from the twists that Farkas' lemma offers as proofs of too little
+   friction, by a Dinkelbach iteration over small linear programs
+   (:func:`_relaxed_lower_bound`). For two or three contacts it starts from the friction
+   that turns each push into the line or plane that their forces must lie in
+   (:func:`_flat_forces_bound`, or the pyramids' tighter bound). Its last program, at the
+   bound plus ``tol``, has no such twist, and its dual values are then contact forces at
+   that μ: when they balance with every contact pushing, they make the bound the answer.
 2. Otherwise one feasibility program at the candidate (plus ``tol``): forces found there
    make the candidate the answer, since it is also a lower bound.
 3. Otherwise (a 3-D optimum where a contact's best proof leaves it untouched, or an

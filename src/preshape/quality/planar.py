@@ -11,7 +11,8 @@ of these planes meet. So the optimum is the largest root μ >= 0 of the cubics
 ``det[h_j(μ); h_k(μ); h_l(μ)] = 0`` over triples of planes whose common ray is such a
 certificate. Two planes of one contact meet on the ray ``a_i × b_i`` for every μ, and a
 third plane crosses it at one μ. The enumeration is exact, vectorised, and needs no
-solver; :mod:`preshape.quality.friction` confirms its answer with one linear program.
+solver; :mod:`preshape.quality.friction` confirms its answer with balanced forces just
+above it.
 """
 
 from __future__ import annotations
