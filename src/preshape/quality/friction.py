@@ -444,28 +444,37 @@ def _plane_forces(
     if not (np.all(up.sum(axis=1) == 1) and np.all(down.sum(axis=1) == 1)):
         return bound, None
     count, edges = along.shape
-    rows = np.arange(count)
-    first = np.stack([np.argmax(up, axis=1), np.argmax(down, axis=1)], axis=1)  # (N, 2)
-    second = (first + 1) % edges
-    share = level[rows[:, None], first] / (
-        level[rows[:, None], first] - level[rows[:, None], second]
+    # Flat indices into (N, K) of the crossed edges' first and second vertices, (N, 2) each.
+    start_vertex = np.arange(count)[:, None] * edges + np.column_stack(
+        [np.argmax(up, axis=1), np.argmax(down, axis=1)]
     )
-    directions = wrenches.directions
-    ends = (1.0 - share)[..., None] * directions[rows[:, None], first] + share[
-        ..., None
-    ] * directions[rows[:, None], second]  # (N, 2, 3)
+    end_vertex = start_vertex + np.where(start_vertex % edges == edges - 1, 1 - edges, 1)
+    below, above = level.ravel()[start_vertex], level.ravel()[end_vertex]
+    share = below / (below - above)  # (N, 2): how far along its edge each end lies
+    directions = wrenches.directions.reshape(-1, 3)
+    ends = directions[start_vertex] + share[..., None] * (
+        directions[end_vertex] - directions[start_vertex]
+    )
     forces = wrenches.inward[:, None, :] + mu * ends  # (N, 2, 3), in the plane
     e1 = first_side / np.linalg.norm(first_side)
-    e2 = cross(k, e1)
-    arm = points - points.mean(axis=0)
-    torque = cross(arm[:, None, :], forces) @ k / wrenches.length
-    planar = np.concatenate([forces @ np.column_stack([e1, e2]), torque[..., None]], axis=2)
+    # Moments about the normal k through the centroid: (arm × f)·k = f·(k × arm).
+    lever = cross(np.broadcast_to(k, points.shape), points - points.mean(axis=0))
+    torque = np.sum(forces * lever[:, None, :], axis=2) / wrenches.length
+    planar = np.concatenate(
+        [forces @ np.column_stack([e1, cross(k, e1)]), torque[..., None]], axis=2
+    )
     weights = balancing_weights(planar, residual=DUAL_RESIDUAL)
     if weights is None:
         return bound, None
-    tangential = np.zeros((count, edges))
-    np.add.at(tangential, (rows[:, None], first), mu * weights * (1.0 - share))
-    np.add.at(tangential, (rows[:, None], second), mu * weights * share)
+    scaled = mu * weights
+    tangential = np.asarray(
+        np.bincount(
+            np.concatenate([start_vertex.ravel(), end_vertex.ravel()]),
+            weights=np.concatenate([(scaled * (1.0 - share)).ravel(), (scaled * share).ravel()]),
+            minlength=count * edges,
+        ),
+        dtype=np.float64,
+    ).reshape(count, edges)
     normal = weights.sum(axis=1)
     residual = wrenches.normal.T @ normal + np.einsum("nk,nkd->d", tangential, wrenches.tangent)
     if np.abs(residual).max() > DUAL_RESIDUAL:
