@@ -36,6 +36,16 @@ def _qhull(generators: np.ndarray) -> tuple[float, float]:
     return float(np.min(-hull.equations[:, -1])), float(hull.volume)
 
 
+def _check_against_qhull(generators: np.ndarray, *, tol: float) -> None:
+    """The enumeration answers, with qhull's radius (absolute ``tol``) and volume
+    (relative ``tol``)."""
+    found = three_contact_hull(generators)
+    assert found is not None
+    radius, volume = _qhull(generators)
+    assert found.radius == pytest.approx(radius, abs=tol)
+    assert found.volume == pytest.approx(volume, rel=tol)
+
+
 @settings(deadline=None, derandomize=True, max_examples=60)
 @given(
     seed=st.integers(0, 100_000),
@@ -53,35 +63,20 @@ def test_agrees_with_qhull_on_random_grasps(
     points, normals = grasps.random_grasp(seed, 3, planar=planar)
     if upwards:
         normals[:, 2] = 2.0
-    generators = _generators(points, normals, mu=mu, edges=edges)
-    found = three_contact_hull(generators)
-    assert found is not None
-    radius, volume = _qhull(generators)
-    assert found.radius == pytest.approx(radius, abs=1e-9)
-    assert found.volume == pytest.approx(volume, rel=1e-9)
+    _check_against_qhull(_generators(points, normals, mu=mu, edges=edges), tol=1e-9)
 
 
 def test_agrees_with_qhull_on_200_grasps(grasps: SimpleNamespace) -> None:
-    worst = 0.0
     for seed in range(200):
         points, normals = grasps.random_grasp(50_000 + seed, 3, planar=seed % 4 == 0)
-        generators = _generators(points, normals, mu=0.2 + 0.1 * (seed % 13), edges=8)
-        found = three_contact_hull(generators)
-        assert found is not None
-        radius, volume = _qhull(generators)
-        worst = max(worst, abs(found.radius - radius), abs(found.volume / volume - 1.0))
-    assert worst <= 1e-9
+        mu = 0.2 + 0.1 * (seed % 13)
+        _check_against_qhull(_generators(points, normals, mu=mu, edges=8), tol=1e-9)
 
 
 @pytest.mark.parametrize(("mu", "edges"), [(0.5, 4), (1.0, 8), (0.2, 3)])
 def test_symmetric_tripod_agrees_with_qhull(grasps: SimpleNamespace, mu: float, edges: int) -> None:
     points, normals = grasps.tripod()
-    generators = _generators(points, normals, mu=mu, edges=edges)
-    found = three_contact_hull(generators)
-    assert found is not None
-    radius, volume = _qhull(generators)
-    assert found.radius == pytest.approx(radius, abs=1e-12)
-    assert found.volume == pytest.approx(volume, rel=1e-12)
+    _check_against_qhull(_generators(points, normals, mu=mu, edges=edges), tol=1e-12)
 
 
 def test_ties_fall_back_to_qhull(grasps: SimpleNamespace) -> None:
