@@ -113,3 +113,16 @@ def test_epsilon_of_three_contacts_is_the_hull_radius(
     assert result.volume == pytest.approx(volume, rel=1e-9)
     if abs(radius) > 1e-12:
         assert bool(result) == (radius > 0.0)
+
+
+def test_two_pushes_the_same_way_go_to_qhull(grasps: SimpleNamespace) -> None:
+    """A thumb against two fingers on the opposite face of a box: the fingers' polygons
+    share their force plane, and the enumeration leaves the grasp to qhull."""
+    points = np.array([[-0.03, 0.0, 0.01], [0.03, 0.02, 0.0], [0.03, -0.02, 0.02]])
+    normals = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    generators = _generators(points, normals, mu=0.5, edges=8)
+    assert three_contact_hull(generators) is None
+    radius, volume = _qhull(generators)
+    result = epsilon(points, normals, mu=0.5)
+    assert result.epsilon == pytest.approx(max(radius, 0.0), abs=1e-9)
+    assert result.volume == pytest.approx(volume, rel=1e-9)

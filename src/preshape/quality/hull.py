@@ -25,7 +25,8 @@ of them at once by Cramer's rule; no general convex hull is built.
 The answer is certified, not assumed: the facets found must pair up along their ridges
 (each ridge in exactly two of them), which only the whole boundary of the polytope does.
 Where a candidate is within tolerance of a tie, a ridge does not pair, or the structure is
-ill-conditioned, :func:`three_contact_hull` returns None and the caller takes qhull.
+ill-conditioned, :func:`three_contact_hull` returns None and the caller takes qhull; so it
+does at once for two contacts pushing the same way, whose facets nearly always tie.
 """
 
 from __future__ import annotations
@@ -44,6 +45,8 @@ FACET_TOL = 1e-9
 STRUCTURE_TOL = 1e-9
 #: Smallest ratio of singular values of the map from hyperplanes to ``(α_i, β_i)``.
 CONDITION_TOL = 1e-9
+#: Pushes closer than this to parallel (1 − cosine) skip the enumeration.
+PARALLEL_TOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -251,6 +254,11 @@ def three_contact_hull(generators: FloatArray) -> HullMeasures | None:
         np.abs(middle[:, None, :] + ring @ spans - generators).max()
         > STRUCTURE_TOL * np.abs(generators).max()
     ):
+        return None
+    # Two contacts pushing the same way (opposite faces of a box) have polygons whose force
+    # parts share a plane: facets through both are then ties, left to qhull at once.
+    pushes = middle[:, :3] / np.linalg.norm(middle[:, :3], axis=1)[:, None]
+    if np.max((pushes @ pushes.T)[[0, 0, 1], [1, 2, 2]]) > 1.0 - PARALLEL_TOL:
         return None
     centre = middle.sum(axis=0) / 3.0
     # The map from a hyperplane's a to its nine values (α_i, β_i), as rows.
