@@ -71,8 +71,9 @@ class _Tables:
     """What the candidate facets of three m-gons share, whatever the grasp. Candidates come
     in order: the m³ edge–edge–edge ones (edges v1, v2, v3 of contacts 0, 1, 2), the 6m²
     polygon–edge–vertex ones (roles as :func:`itertools.permutations`, then edge v, vertex w),
-    then the 3 polygon–polygon–empty ones (empty contact 0, 1, 2). The first two kinds have
-    three parameters, each multiplying one edge column ``i·m + v``.
+    then the 3 polygon–polygon–empty ones (empty contact 0, 1, 2): K in all. Each has three
+    parameters, each multiplying one column: edge v of contact i's step ``i·m + v``, or for
+    an empty contact l its values ``(α_l − 1, β_l)``, the unit columns ``3m + 3l + c``.
 
     Attributes
     ----------
@@ -80,12 +81,12 @@ class _Tables:
         The regular m-gon ``z_k``.
     steps : (m, 3) float
         Change of ``(α, β)`` per unit of edge v's parameter: ``(−cos(π/m), ν_v)``.
-    edges : (m³ + 6m², 3) int
-        The edge columns of each parameter.
-    numerators : (3, m³ + 6m²) int
-        Flat indices into the (3m, 3m, 3m + 1) table of ``det[E_p, E_q, u]`` (u an edge
+    edges : (K, 3) int
+        The columns of each candidate's parameters.
+    numerators : (3, K) int
+        Flat indices into the (3m + 9, 3m + 9, 3m + 10) table of ``det[E_p, E_q, u]`` (u a
         column or, last, the right-hand side r) of each parameter's Cramer numerator;
-        ``determinants`` (m³ + 6m²,) those of the systems' determinants.
+        ``determinants`` (K,) those of the systems' determinants.
     ridges : (R,) int
         Ridge codes of every candidate, concatenated; ``owners`` (R,) the candidate of each.
     code_base : int
@@ -154,6 +155,8 @@ def _tables(m: int) -> _Tables:
         code = [polygon] * 3
         code[empty] = 0
         codes.append(code)
+        # The empty contact's three values, less α = 1, are the parameters of unit columns.
+        edges.append((3 * m + 3 * empty, 3 * m + 3 * empty + 1, 3 * m + 3 * empty + 2))
     base = 2 * m + 2
     ridges: list[int] = []
     owners: list[int] = []
@@ -166,7 +169,7 @@ def _tables(m: int) -> _Tables:
                 owners.append(owner)
     factor = (m * np.sin(2 * np.pi / m)) ** np.sum(np.array(codes) == polygon, axis=1)
     e = np.array(edges)
-    width = 3 * m
+    width = 3 * m + 9
 
     def flat(p: np.ndarray, q: np.ndarray, u: np.ndarray | int) -> np.ndarray:
         return np.asarray((p * width + q) * (width + 1) + u)
@@ -268,45 +271,43 @@ def three_contact_hull(generators: FloatArray) -> HullMeasures | None:
         return None
     null = left[:, 6:]  # (9, 3): the nine values y of a hyperplane have nullᵀ y = 0
     blocks = null.reshape(3, 3, 3)  # (contact, value, equation)
-    edge_columns = np.einsum("vc,ice->ive", tables.steps, blocks).reshape(3 * m, 3)
+    # The columns of the parameters: the 3m edge steps, then each contact's unit values.
+    columns = np.concatenate(
+        [np.einsum("vc,ice->ive", tables.steps, blocks).reshape(3 * m, 3), blocks.reshape(9, 3)]
+    )
     rhs = -blocks[:, 0].sum(axis=0)  # the equations' terms of every α_i = 1, moved over
 
-    # Edge–edge–edge and polygon–edge–vertex: Cramer on three edge columns x, y, z, from
-    # the table of det[u, E_p, E_q] for u the edge columns and the right-hand side.
-    first, second = edge_columns[:, [1, 2, 0]], edge_columns[:, [2, 0, 1]]
+    # Cramer on three columns x, y, z for every candidate, from the table of
+    # det[E_p, E_q, u] for u the columns and the right-hand side.
+    first, second = columns[:, [1, 2, 0]], columns[:, [2, 0, 1]]
     across = first[:, None, :] * second[None, :, :] - second[:, None, :] * first[None, :, :]
-    dets = across.reshape(-1, 3) @ np.column_stack([edge_columns.T, rhs])  # (9m², 3m + 1)
+    dets = across.reshape(-1, 3) @ np.column_stack([columns.T, rhs])
     with np.errstate(divide="ignore", invalid="ignore"):
         params = dets.ravel()[tables.numerators] / dets.ravel()[tables.determinants]
-    lowest = params.min(axis=0)  # NaN for a singular system, which is no facet
+    # Edge–edge–edge and polygon–edge–vertex: facets when every parameter is positive.
+    lowest = params[:, :-3].min(axis=0)  # NaN for a singular system, which is no facet
     valid_params = lowest > FACET_TOL
-    tie = np.any((lowest > -FACET_TOL) & ~valid_params)
-    # Polygon–polygon–empty: the empty contact's own (α, β), with its polygon inside.
-    try:
-        values = np.linalg.solve(blocks.transpose(0, 2, 1), (rhs + blocks[:, 0])[..., None])
-    except np.linalg.LinAlgError:
-        return None
-    values = values[..., 0]  # (3, 3): (α_l, β_l)
-    margin = 1.0 - values[:, 0] - np.max(values[:, 1:] @ ring.T, axis=1)
-    if tie or np.any(np.abs(margin) <= FACET_TOL):
+    # Polygon–polygon–empty: the empty contact's values (α_l − 1, β_l), its polygon inside.
+    margin = -params[0, -3:] - np.max(ring @ params[1:, -3:], axis=0)
+    if np.any((lowest > -FACET_TOL) & ~valid_params) or np.any(np.abs(margin) <= FACET_TOL):
         return None
     valid = np.concatenate([valid_params, margin > FACET_TOL])
     counts = np.bincount(tables.ridges[valid[tables.owners]], minlength=tables.code_base**3)
     if not np.any(valid) or not np.all((counts == 0) | (counts == 2)):
         return None
 
-    # The facets' a: every α_i = 1 plus the parameters' steps, or the empty contact's values.
+    # The facets' a: every α_i = 1 plus the parameters times their columns' planes.
     to_plane = ((right.T / sing) @ left[:, :6].T).reshape(6, 3, 3)  # a from the nine values
     base_plane = to_plane[:, :, 0].sum(axis=1)
-    step_planes = np.einsum("dic,vc->ivd", to_plane, tables.steps).reshape(3 * m, 6)
-    chosen = np.flatnonzero(valid_params)
-    planes = base_plane + np.einsum(
-        "qk,kqd->kd", params[:, chosen], step_planes[tables.edges[chosen]]
+    column_planes = np.concatenate(
+        [
+            np.einsum("dic,vc->ivd", to_plane, tables.steps).reshape(3 * m, 6),
+            to_plane.reshape(6, 9).T,
+        ]
     )
-    empty = np.flatnonzero(margin > FACET_TOL)
-    own = to_plane[:, empty].transpose(1, 0, 2)  # (E, 6, 3)
-    planes = np.concatenate(
-        [planes, base_plane - own[:, :, 0] + np.einsum("edc,ec->ed", own, values[empty])]
+    chosen = np.flatnonzero(valid)
+    planes = base_plane + np.einsum(
+        "qk,kqd->kd", params[:, chosen], column_planes[tables.edges[chosen]]
     )
     radius = float(np.min((1.0 + planes @ centre) / np.linalg.norm(planes, axis=1)))
     volume = _volume(null, tables, valid) * float(np.prod(sing)) / 720.0
