@@ -2,9 +2,10 @@
 
 Contacts lie around a 4 cm circle with normals tilted from the radial direction, in a
 plane (the hand's three digits) and in 3-D; fixed seed. ε is always of the 6-D wrench space
-(the planner's call), volume included; "planar grasp" names the contacts only. Each line is the median wall time;
-the ``[cpu]`` line below it the median CPU time of the process over the same runs, which
-other work on a shared machine inflates less. Run with ``OMP_NUM_THREADS=1``.
+(the planner's call), volume included; "planar grasp" names the contacts only. Each line
+is the median wall time; the ``[cpu]`` line below it the median CPU time of the process
+over the same runs, which other work on a shared machine inflates less. Run with
+``OMP_NUM_THREADS=1``.
 """
 
 from __future__ import annotations
