@@ -93,17 +93,17 @@ class ContactWrenches:
         return np.array([force @ e1, force @ e2, (torque @ k) / self.length])
 
 
+#: The components after and after next of each 3-vector component, for cross products.
+_NEXT = np.array([1, 2, 0])
+_AFTER_NEXT = np.array([2, 0, 1])
+
+
 def cross(a: FloatArray, b: FloatArray) -> FloatArray:
     """Cross products of 3-vectors along the last axis (broadcasting); faster than
     :func:`numpy.cross` on the small arrays of a grasp."""
-    out: FloatArray = np.stack(
-        [
-            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
-        ],
-        axis=-1,
-    )
+    out: FloatArray = np.take(a, _NEXT, axis=-1) * np.take(b, _AFTER_NEXT, axis=-1) - np.take(
+        a, _AFTER_NEXT, axis=-1
+    ) * np.take(b, _NEXT, axis=-1)
     return out
 
 
