@@ -10,6 +10,7 @@ planar grasp; dividing torques by a characteristic length makes every component 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -227,6 +228,15 @@ def _first_tangents(points: FloatArray, normals: FloatArray) -> FloatArray:
     return tangents
 
 
+@cache
+def _edge_ring(edges: int) -> FloatArray:
+    """``(cos θ_k, sin θ_k)`` (K, 2) of the cone edges at ``θ_k = 2πk / K``; read-only."""
+    angles = 2.0 * np.pi * np.arange(edges) / edges
+    ring = np.column_stack([np.cos(angles), np.sin(angles)])
+    ring.flags.writeable = False
+    return ring
+
+
 def contact_wrenches(
     points: FloatArray,
     normals: FloatArray,
@@ -248,17 +258,21 @@ def contact_wrenches(
     inward = -normals
     if plane_normal is None:
         e1 = _first_tangents(points, normals)
-        e2 = cross(normals, e1)
-        angles = 2.0 * np.pi * np.arange(cone_edges) / cone_edges
-        directions = (
-            np.cos(angles)[None, :, None] * e1[:, None, :]
-            + np.sin(angles)[None, :, None] * e2[:, None, :]
-        )
-        arm = (points - reference)[:, None, :]
-        normal = np.hstack([inward, cross(arm[:, 0], inward) / length])
-        tangent = np.concatenate([directions, cross(arm, directions) / length], axis=2)
+        # Forces (N, 3, 3): the push and the two tangent axes, with their moments; the cone
+        # edges' wrenches are cos θ_k and sin θ_k times those of the axes.
+        forces = np.stack([inward, e1, cross(normals, e1)], axis=1)
+        moments = cross((points - reference)[:, None, :], forces) / length
+        axes = np.concatenate([forces, moments], axis=2)  # (N, 3, 6)
+        tangent = _edge_ring(cone_edges) @ axes[:, 1:]  # (N, K, 6)
         return ContactWrenches(
-            normal, tangent, directions, inward, length, reference, None, points.mean(axis=0)
+            axes[:, 0],
+            tangent,
+            tangent[..., :3],
+            inward,
+            length,
+            reference,
+            None,
+            points.mean(axis=0),
         )
     e1, e2, k = _plane_basis(plane_normal)
     to_plane = np.stack([e1, e2])  # (2, 3)
