@@ -244,7 +244,8 @@ def three_contact_hull(generators: FloatArray) -> HullMeasures | None:
     ----------
     generators : (3, m, 6) float
         Primitive wrenches of each contact, ``a_i + μ b_ik`` for cone edges at angles
-        ``2πk / m`` (m >= 3) with μ > 0, spanning R⁶.
+        ``2πk / m`` (m >= 3) with μ > 0, spanning R⁶; the force part of ``a_i`` is the
+        contact's unit push.
     """
     count, m, dim = generators.shape
     if count != 3 or dim != 6 or m < 3:
@@ -260,8 +261,9 @@ def three_contact_hull(generators: FloatArray) -> HullMeasures | None:
         return None
     # Two contacts pushing the same way (opposite faces of a box) have polygons whose force
     # parts share a plane: facets through both are then ties, left to qhull at once.
-    pushes = middle[:, :3] / np.linalg.norm(middle[:, :3], axis=1)[:, None]
-    if np.max((pushes @ pushes.T)[[0, 0, 1], [1, 2, 2]]) > 1.0 - PARALLEL_TOL:
+    # The polygons' centres' forces are the unit pushes, whose cosines are their products.
+    pushes = middle[:, :3]
+    if np.max(np.sum(pushes[[0, 0, 1]] * pushes[[1, 2, 2]], axis=1)) > 1.0 - PARALLEL_TOL:
         return None
     centre = middle.sum(axis=0) / 3.0
     # The map from a hyperplane's a to its nine values (α_i, β_i), as rows.
