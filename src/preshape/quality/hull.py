@@ -91,16 +91,11 @@ class _Tables:
         Ridge codes of every candidate, concatenated; ``owners`` (R,) the candidate of each.
     code_base : int
         Base of the ridge codes, ``2m + 2``.
-    factor : (K,) float
-        ``m sin(2π/m)`` (twice the regular m-gon's area) per whole polygon of the facet.
-    point : (m, 3) float
-        Coefficients ``(1, z_v)`` of vertex v in a contact's basis ``(o_i − c, U_i)``;
-        ``pair`` (m, 3) the cross products with edge v's ``(0, z_{v+1} − z_v)``: its 2×2
-        minors, signed by the row left out.
     minors : (84, 3) int
-        The row triples of the (9, 3) null basis whose 3×3 minors the volumes take;
-        ``triple_minor`` (3, 3, 3), ``mixed_minor`` (6, 3, 3) and ``empty_minor`` (3,) index
-        them, with signs ``mixed_sign`` (6, 3, 3) and ``empty_sign`` (3,).
+        The row triples of the (9, 3) null basis whose 3×3 minors the volumes take.
+    volume_map : (K, 84) float
+        Each candidate's cone-volume determinant as a combination of those minors, with
+        the factor ``m sin(2π/m)`` (twice the regular m-gon's area) per whole polygon.
     """
 
     ring: FloatArray
@@ -111,15 +106,8 @@ class _Tables:
     ridges: np.ndarray
     owners: np.ndarray
     code_base: int
-    factor: FloatArray
-    point: FloatArray
-    pair: FloatArray
     minors: np.ndarray
-    triple_minor: np.ndarray
-    mixed_minor: np.ndarray
-    mixed_sign: FloatArray
-    empty_minor: np.ndarray
-    empty_sign: FloatArray
+    volume_map: FloatArray
 
 
 def _sub_faces(m: int, code: int) -> list[int]:
@@ -206,8 +194,22 @@ def _tables(m: int) -> _Tables:
     theta = 2.0 * np.pi * np.arange(m) / m
     half = np.pi / m
     ring = np.column_stack([np.cos(theta), np.sin(theta)])
+    # A vertex's coefficients (1, z_v) in its contact's basis (o_i − c, U_i), and an edge's
+    # 2×2 minors (signed by the row left out): the cross product with (0, z_{v+1} − z_v).
     point = np.column_stack([np.ones(m), ring])
-    step = np.column_stack([np.zeros(m), np.roll(ring, -1, axis=0) - ring])
+    pair = np.cross(point, np.column_stack([np.zeros(m), np.roll(ring, -1, axis=0) - ring]))
+    volume_map = np.zeros((len(codes), len(minors)))
+    cubes = m**3
+    volume_map[:cubes, triple_minor.ravel()] = np.einsum(
+        "ua,vb,wc->uvwabc", pair, pair, pair
+    ).reshape(cubes, 27)
+    for index in range(6):
+        rows = slice(cubes + index * m * m, cubes + (index + 1) * m * m)
+        volume_map[rows, mixed_minor[index].ravel()] = (
+            np.einsum("vr,wc->vwrc", pair, point) * mixed_sign[index]
+        ).reshape(m * m, 9)
+    volume_map[cubes + 6 * m * m + np.arange(3), empty_minor] = empty_sign
+    volume_map *= factor[:, None]
     tables = _Tables(
         ring=ring,
         steps=np.column_stack(
@@ -219,15 +221,8 @@ def _tables(m: int) -> _Tables:
         ridges=np.array(ridges),
         owners=np.array(owners),
         code_base=base,
-        factor=factor,
-        point=point,
-        pair=np.cross(point, step),
         minors=minors,
-        triple_minor=triple_minor,
-        mixed_minor=mixed_minor,
-        mixed_sign=mixed_sign,
-        empty_minor=empty_minor,
-        empty_sign=empty_sign,
+        volume_map=volume_map,
     )
     for value in vars(tables).values():
         if isinstance(value, np.ndarray):
@@ -329,13 +324,5 @@ def _volume(null: FloatArray, tables: _Tables, valid: np.ndarray) -> float:
     is, by Jacobi's identity, ± the 3×3 minor of the orthonormal null basis (9×3) on the
     rows left out.
     """
-    m = tables.ring.shape[0]
-    pair, point = tables.pair, tables.point
-    minors = det3(null[tables.minors])
-    # Edge–edge–edge: Σ M[a, b, c] pair[v1, a] pair[v2, b] pair[v3, c].
-    inner = (pair @ minors[tables.triple_minor].reshape(3, 9)).reshape(m, 3, 3) @ pair.T
-    triple = (pair @ inner).reshape(-1)  # (v1, v2, v3)
-    mixed = (pair @ (minors[tables.mixed_minor] * tables.mixed_sign)) @ point.T
-    empty = minors[tables.empty_minor] * tables.empty_sign
-    dets = np.concatenate([triple, mixed.reshape(-1), empty])
-    return float(np.sum(np.abs(dets[valid]) * tables.factor[valid]))
+    dets = tables.volume_map @ det3(null[tables.minors])
+    return float(np.sum(np.abs(dets[valid])))
