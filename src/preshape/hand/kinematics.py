@@ -78,7 +78,7 @@ def digit_frames(hand: Hand, abduction: ArrayLike) -> tuple[FloatArray, FloatArr
     cos = np.where(signs != 0.0, np.cos(delta), 1.0)[..., None]  # (..., D, 1)
     sin = (signs * np.sin(delta))[..., None]
     # Rows: each digit's pivot, its base and its direction.
-    geometry = np.array([(d.pivot, d.base, d.direction) for d in hand.digits])
+    geometry = hand.digit_geometry
     pivots = geometry[:, 0]
     # The arm from pivot to base and the direction, turned together: (..., D, 2, 3).
     v = np.stack([geometry[:, 1] - pivots, geometry[:, 2]], axis=1)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Self
 
 import numpy as np
@@ -108,7 +109,11 @@ class Abduction:
 
 @dataclass(frozen=True)
 class Hand:
-    """A complete hand description (see the module docstring for conventions)."""
+    """A complete hand description (see the module docstring for conventions).
+
+    The derived values below are computed once per hand (the arrays read-only): the planner
+    reads them thousands of times per plan.
+    """
 
     name: str
     description: str
@@ -117,75 +122,92 @@ class Hand:
     abduction: Abduction
     digits: tuple[Digit, ...]
 
-    @property
+    @cached_property
     def n_digits(self) -> int:
         """Number of digits (always 3)."""
         return len(self.digits)
 
-    @property
+    @cached_property
     def n_joints(self) -> int:
         """Number of flexion joints (and links) per digit."""
         return len(self.joints)
 
-    @property
+    @cached_property
     def digit_names(self) -> tuple[str, ...]:
         """Digit names in file order."""
         return tuple(d.name for d in self.digits)
 
-    @property
+    @cached_property
     def thumb_index(self) -> int:
         """Index of the thumb in :attr:`digits`."""
         return self.digit_names.index(self.thumb)
 
-    @property
+    @cached_property
     def finger_indices(self) -> tuple[int, int]:
         """Indices of finger 1 and finger 2: the non-thumb digits in file order."""
         first, second = (i for i in range(self.n_digits) if i != self.thumb_index)
         return first, second
 
-    @property
+    @cached_property
     def role_indices(self) -> dict[str, int]:
         """Digit index of each role: ``thumb``, ``finger1``, ``finger2``."""
         f1, f2 = self.finger_indices
         return {"thumb": self.thumb_index, "finger1": f1, "finger2": f2}
 
-    @property
+    @cached_property
     def joint_names(self) -> tuple[str, ...]:
         """Joint names, proximal first."""
         return tuple(j.name for j in self.joints)
 
-    @property
+    @cached_property
     def free_joints(self) -> tuple[int, ...]:
         """Indices of the joints that are not coupled (one or two)."""
         return tuple(i for i, j in enumerate(self.joints) if j.coupling is None)
 
-    @property
+    @cached_property
     def lower(self) -> FloatArray:
         """Lower joint limits, ``(n_joints,)`` radians."""
-        return np.array([j.lower for j in self.joints])
+        return _frozen(np.array([j.lower for j in self.joints]))
 
-    @property
+    @cached_property
     def upper(self) -> FloatArray:
         """Upper joint limits, ``(n_joints,)`` radians."""
-        return np.array([j.upper for j in self.joints])
+        return _frozen(np.array([j.upper for j in self.joints]))
 
-    @property
+    @cached_property
     def centres(self) -> FloatArray:
         """Centres of the joint ranges, ``(n_joints,)`` radians."""
-        return 0.5 * (self.lower + self.upper)
+        return _frozen(0.5 * (self.lower + self.upper))
 
-    @property
+    @cached_property
     def link_lengths(self) -> FloatArray:
         """Link lengths, ``(n_digits, n_joints)`` metres."""
-        return np.array([[link.length for link in d.links] for d in self.digits])
+        return _frozen(np.array([[link.length for link in d.links] for d in self.digits]))
 
-    @property
+    @cached_property
     def link_radii(self) -> FloatArray:
         """Link radii, ``(n_digits, n_joints)`` metres."""
-        return np.array([[link.radius for link in d.links] for d in self.digits])
+        return _frozen(np.array([[link.radius for link in d.links] for d in self.digits]))
 
-    @property
+    @cached_property
+    def digit_geometry(self) -> FloatArray:
+        """Each digit's pivot, base and direction at zero abduction, ``(n_digits, 3, 3)``
+        (metres; unit vectors)."""
+        return _frozen(np.array([(d.pivot, d.base, d.direction) for d in self.digits]))
+
+    @cached_property
+    def tip_radii(self) -> FloatArray:
+        """Fingertip radii, ``(n_digits,)`` metres."""
+        return _frozen(np.array([d.tip_radius for d in self.digits]))
+
+    @cached_property
     def abduction_signs(self) -> FloatArray:
         """Abduction sign of each digit, ``(n_digits,)``: +1, −1, or 0 for a fixed digit."""
         signs = dict(self.abduction.signs)
-        return np.array([float(signs.get(name, 0)) for name in self.digit_names])
+        return _frozen(np.array([float(signs.get(name, 0)) for name in self.digit_names]))
+
+
+def _frozen(array: FloatArray) -> FloatArray:
+    """``array``, made read-only, as a cached value shared by every caller."""
+    array.setflags(write=False)
+    return array

@@ -15,7 +15,7 @@ the other's record says why it was not.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,12 +127,13 @@ def try_trajectory(
     features: Mapping[int, FeatureLike],
     *,
     options: PlanOptions,
-    slabs: tuple[Slabs, Slabs] | None = None,
+    slabs: tuple[Slabs, Callable[[], Slabs]] | None = None,
 ) -> TrajectoryOutcome:
     """Expand ``fit``'s preshape along ``kind`` and close it at the planned and erred poses.
 
-    ``slabs`` are :func:`point_slabs` of the planned pose and of the erred poses
-    (:func:`error_poses`), shared by the trajectories tried on one fit.
+    ``slabs`` are :func:`point_slabs` of the planned pose and a function giving those of the
+    erred poses (:func:`error_poses`), shared by the trajectories tried on one fit: the
+    erred poses' are needed only by a trajectory that meets its features at the planned pose.
     """
     assert fit.joints is not None  # a feasible fit has its joints and pose
     assert fit.T_world_palm is not None
@@ -269,7 +270,7 @@ def try_trajectory(
         poses,
         obstacles,
         samples=max(options.trajectory_samples // 2, 4),
-        slabs=None if slabs is None else slabs[1],
+        slabs=None if slabs is None else slabs[1](),
     )
     for p, offset in enumerate(box_offsets(wrist_error)[1:]):
         for role in ROLES:

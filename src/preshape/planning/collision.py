@@ -177,7 +177,7 @@ def _slabs(
     near_hand = x * x + y * y + z * z <= (arm + spread) ** 2
     points = obstacles.points[near_hand]
     index = np.flatnonzero(near_hand)
-    widest = np.maximum(hand.link_radii.max(axis=1), [d.tip_radius for d in hand.digits])
+    widest = np.maximum(hand.link_radii.max(axis=1), hand.tip_radii)
     if len(poses) > 1 and np.all(R[:1] == R):
         # Poses apart by a shift only (the wrist error box): a point can be in a digit's slab
         # at some pose only if it is within the slab grown by the largest shift across it at
@@ -240,8 +240,7 @@ def _plane_points(hand: Hand, joints: FloatArray, lengths: FloatArray | None = N
 
 def _radii(hand: Hand) -> FloatArray:
     """Radius of each link and, last, of the tip sphere: ``(D, J + 1)`` metres."""
-    tips = np.array([[d.tip_radius] for d in hand.digits])
-    radii: FloatArray = np.concatenate([hand.link_radii, tips], axis=1)
+    radii: FloatArray = np.concatenate([hand.link_radii, hand.tip_radii[:, None]], axis=1)
     return radii
 
 

@@ -34,7 +34,7 @@ from preshape.hand import Hand, digit_frames, forward_kinematics
 from preshape.planning.collision import Obstacles, palm_gap
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable, radial_offset
-from preshape.planning.sets import FeatureLike, FloatArray, GraspingSet
+from preshape.planning.sets import FeatureLike, FloatArray, GraspingSet, prepared
 
 _MIN_CUT_POINTS = 3
 _MAX_CUT_POINTS = 40
@@ -85,8 +85,9 @@ def height_range(
     features: list[FeatureLike], hand: Hand, *, options: PlanOptions, ground_z: float = 0.0
 ) -> tuple[float, float]:
     """Heights (m) at which the aperture plane cuts every feature with tips above the ground."""
-    lows = [float(np.min(np.asarray(f.points)[:, 2])) for f in features]
-    highs = [float(np.max(np.asarray(f.points)[:, 2])) for f in features]
+    heights = [prepared(f).by_height[0] for f in features]
+    lows = [float(z[0]) for z in heights]
+    highs = [float(z[-1]) for z in heights]
     tip = max(d.tip_radius for d in hand.digits)
     return max([*lows, ground_z + tip + options.ground_clearance]), min(highs)
 
@@ -103,15 +104,11 @@ def choose_height(
     costs = np.zeros((len(features), len(heights)))
     valid = np.ones(len(heights), dtype=bool)
     for i, f in enumerate(features):
-        z = np.asarray(f.points)[:, 2]
-        tilt = np.abs(np.arcsin(np.clip(np.asarray(f.normals)[:, 2], -1.0, 1.0)))
         # The points within the slab of a height are a run of the points sorted by height:
         # count and sum them by the run's ends.
-        order = np.argsort(z)
-        z, tilt = z[order], tilt[order]
+        z, total = prepared(f).by_height
         begin, end = _slab_runs(z, heights, options.slab)
         counts = end - begin
-        total = np.concatenate([[0.0], np.cumsum(tilt)])
         valid &= counts >= _MIN_CUT_POINTS
         costs[i] = (total[end] - total[begin]) / np.maximum(counts, 1)
     if not valid.any():
@@ -155,12 +152,11 @@ def _slab_runs(
 
 
 def _cut(feature: FeatureLike, height: float, tip_radius: float, options: PlanOptions) -> _Cut:
-    points = np.asarray(feature.points, dtype=float)
-    normals = np.asarray(feature.normals, dtype=float)
+    data = prepared(feature)
+    points, normals = data.points, data.normals
     keep = np.abs(points[:, 2] - height) <= options.slab
-    flat = np.hypot(normals[:, 0], normals[:, 1])
-    keep &= np.arctan2(np.abs(normals[:, 2]), flat) <= options.max_tilt
-    p, n, flat = points[keep], normals[keep], flat[keep]
+    keep &= data.tilt <= options.max_tilt
+    p, n, flat = points[keep], normals[keep], data.flat[keep]
     horizontal = n[:, :2] / np.maximum(flat, 1e-12)[:, None]
     if len(p) > 1:
         mean = horizontal.mean(axis=0)

@@ -9,6 +9,7 @@ and keeps the rest of the scanned points as obstacles.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Sequence
@@ -57,10 +58,12 @@ from preshape.planning.sets import (
     FeatureLike,
     FloatArray,
     GraspingSet,
+    PreparedFeature,
     candidate_sets,
     check_features,
-    cut_counts,
+    feature_cut_counts,
     opposed_counts,
+    prepared,
 )
 from preshape.quality import epsilon, force_closure, min_friction
 from preshape.segmentation import SegmentOptions, segment
@@ -191,7 +194,7 @@ def plan_features(
             f"{span * 1e3:.0f} mm"
         )
     sets = candidate_sets(features, options=opts)
-    by_id = {int(f.id): f for f in features}
+    by_id: dict[int, FeatureLike] = {int(f.id): PreparedFeature(f) for f in features}
     grasps: list[Grasp] = []
     failures: list[Failure] = []
     if preshape not in PLANNED_TASKS:
@@ -251,13 +254,8 @@ def opposed_heights(
     grid = grid[np.abs(grid - first) >= options.height_step]
 
     def cut(fid: int) -> NDArray[np.int64]:
-        f = features[fid]
-        return cut_counts(
-            np.asarray(f.points),
-            np.asarray(f.normals),
-            grid,
-            slab=options.slab,
-            max_tilt=options.max_tilt,
+        return feature_cut_counts(
+            prepared(features[fid]), grid, slab=options.slab, max_tilt=options.max_tilt
         )
 
     thumb = cut(gset.thumb)
@@ -338,9 +336,10 @@ def _plan_at(
     assert fit.T_world_palm is not None
     assert fit.projected is not None
     box = np.array(error)
+    T = fit.T_world_palm
     slabs = (
-        point_slabs(hand, fit.abduction, fit.T_world_palm, scene),
-        point_slabs(hand, fit.abduction, error_poses(fit.T_world_palm, box), scene),
+        point_slabs(hand, fit.abduction, T, scene),
+        functools.cache(lambda: point_slabs(hand, fit.abduction, error_poses(T, box), scene)),
     )
     outcomes = {
         kind: try_trajectory(

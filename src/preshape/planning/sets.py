@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -59,6 +60,90 @@ class FeatureLike(Protocol):
 
     @property
     def area(self) -> float: ...
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedFeature:
+    """A feature with the arrays the planner derives from its points and normals, each
+    computed on first use and then kept: the planner reads them for every set, height and
+    retry of a plan. It is a :class:`FeatureLike` itself."""
+
+    feature: FeatureLike
+
+    @property
+    def id(self) -> int:
+        return self.feature.id
+
+    @property
+    def kind(self) -> str:
+        return self.feature.kind
+
+    @property
+    def params(self) -> Mapping[str, FloatArray | float]:
+        return self.feature.params
+
+    @property
+    def area(self) -> float:
+        return self.feature.area
+
+    @cached_property
+    def points(self) -> FloatArray:
+        """(N, 3) float, metres."""
+        return np.asarray(self.feature.points, dtype=float)
+
+    @cached_property
+    def normals(self) -> FloatArray:
+        """(N, 3) float, unit outward normals."""
+        return np.asarray(self.feature.normals, dtype=float)
+
+    @cached_property
+    def flat(self) -> FloatArray:
+        """(N,) the length of each normal's horizontal part."""
+        flat: FloatArray = np.hypot(self.normals[:, 0], self.normals[:, 1])
+        return flat
+
+    @cached_property
+    def tilt(self) -> FloatArray:
+        """(N,) rad, the angle of each normal out of the horizontal plane, from its
+        horizontal and vertical parts."""
+        tilt: FloatArray = np.arctan2(np.abs(self.normals[:, 2]), self.flat)
+        return tilt
+
+    @cached_property
+    def azimuth_bins(self) -> NDArray[np.int64]:
+        """(N,) int, the azimuth bin of each normal (:data:`AZIMUTH_BINS`)."""
+        n = self.normals
+        azimuth = np.mod(np.arctan2(n[:, 1], n[:, 0]), 2 * math.pi)
+        bins: NDArray[np.int64] = np.minimum(
+            (azimuth * AZIMUTH_BINS / (2 * math.pi)).astype(np.int64), AZIMUTH_BINS - 1
+        )
+        return bins
+
+    @cached_property
+    def by_height(self) -> tuple[FloatArray, FloatArray]:
+        """The points' heights (N,) m in increasing order, and the running sums (N + 1,)
+        of the normals' tilts (rad, from the vertical part alone) in that order."""
+        z = self.points[:, 2]
+        tilt = np.abs(np.arcsin(np.clip(self.normals[:, 2], -1.0, 1.0)))
+        order = np.argsort(z)
+        return z[order], np.concatenate([[0.0], np.cumsum(tilt[order])])
+
+
+@dataclass(frozen=True, eq=False)
+class _Surface:
+    """Bare points and normals as a feature (id 0, kind ``"points"``)."""
+
+    points: FloatArray
+    normals: FloatArray
+    id: int = 0
+    kind: str = "points"
+    params: Mapping[str, FloatArray | float] = field(default_factory=dict)
+    area: float = 0.0
+
+
+def prepared(feature: FeatureLike) -> PreparedFeature:
+    """``feature`` as a :class:`PreparedFeature` (itself when it is one)."""
+    return feature if isinstance(feature, PreparedFeature) else PreparedFeature(feature)
 
 
 @dataclass(frozen=True)
@@ -141,12 +226,17 @@ def cut_counts(
     cut at height h when it lies within ``slab`` (m) of it and its normal within
     ``max_tilt`` (rad) of the horizontal plane, as the fitting's cut curves take them.
     """
-    n = np.asarray(normals, dtype=float)
-    flat = np.hypot(n[:, 0], n[:, 1])
-    steep = np.arctan2(np.abs(n[:, 2]), flat) <= max_tilt
-    azimuth = np.mod(np.arctan2(n[:, 1], n[:, 0]), 2 * math.pi)
-    bins = np.minimum((azimuth * AZIMUTH_BINS / (2 * math.pi)).astype(np.int64), AZIMUTH_BINS - 1)
-    z = np.asarray(points, dtype=float)[:, 2]
+    feature = PreparedFeature(_Surface(np.asarray(points, dtype=float), normals))
+    return feature_cut_counts(feature, heights, slab=slab, max_tilt=max_tilt)
+
+
+def feature_cut_counts(
+    feature: PreparedFeature, heights: FloatArray, *, slab: float, max_tilt: float
+) -> NDArray[np.int64]:
+    """:func:`cut_counts` of a feature's points and normals."""
+    bins = feature.azimuth_bins
+    z = feature.points[:, 2]
+    steep = feature.tilt <= max_tilt
     on = (np.abs(z[None, :] - np.asarray(heights, dtype=float)[:, None]) <= slab) & steep
     rows, cols = np.nonzero(on)
     counts = np.zeros((len(heights), AZIMUTH_BINS), dtype=np.int64)
@@ -193,11 +283,22 @@ def candidate_sets(
     usable = [fid for fid, c in counts.items() if np.any(c >= MIN_BIN_POINTS)]
     curved = [int(f.id) for f in features if f.kind in CURVED_KINDS]
 
-    def opposed(thumb: int, finger: int) -> bool:
-        return bool(opposed_counts(counts[thumb], counts[finger], angle=opts.opposition_angle))
+    # Every thumb feature against every finger feature at once: (F, F).
+    histograms = np.array([counts[fid] for fid in sorted(usable)], dtype=np.int64).reshape(
+        len(usable), AZIMUTH_BINS
+    )
+    opposed = opposed_counts(
+        histograms[:, None, :], histograms[None, :, :], angle=opts.opposition_angle
+    )
+    index = {fid: i for i, fid in enumerate(sorted(usable))}
 
     sets = [GraspingSet(f, f, f) for f in sorted(curved)]
-    pairs = [(t, f) for t in sorted(usable) for f in sorted(usable) if t != f and opposed(t, f)]
+    pairs = [
+        (t, f)
+        for t in sorted(usable)
+        for f in sorted(usable)
+        if t != f and opposed[index[t], index[f]]
+    ]
     sets += [GraspingSet(t, f, f) for t, f in pairs]
     for t in sorted(usable):
         partners = sorted(f for tt, f in pairs if tt == t)
