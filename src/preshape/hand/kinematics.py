@@ -77,11 +77,10 @@ def digit_frames(hand: Hand, abduction: ArrayLike) -> tuple[FloatArray, FloatArr
     signs = hand.abduction_signs  # each +1, -1 or 0, so cos(s δ) and sin(s δ) follow from δ's
     cos = np.where(signs != 0.0, np.cos(delta), 1.0)[..., None]  # (..., D, 1)
     sin = (signs * np.sin(delta))[..., None]
-    # Rows: each digit's pivot, its base and its direction.
+    # Rows: each digit's pivot, then the arm from pivot to base and the direction, which
+    # turn together: v is (D, 2, 3).
     geometry = hand.digit_geometry
-    pivots = geometry[:, 0]
-    # The arm from pivot to base and the direction, turned together: (..., D, 2, 3).
-    v = np.stack([geometry[:, 1] - pivots, geometry[:, 2]], axis=1)
+    pivots, v = geometry[:, 0], geometry[:, 1:]
     turned = np.empty((*cos.shape[:-1], 2, 3))
     turned[..., 0] = cos * v[:, :, 0] - sin * v[:, :, 1]
     turned[..., 1] = sin * v[:, :, 0] + cos * v[:, :, 1]

@@ -191,9 +191,11 @@ class Hand:
 
     @cached_property
     def digit_geometry(self) -> FloatArray:
-        """Each digit's pivot, base and direction at zero abduction, ``(n_digits, 3, 3)``
-        (metres; unit vectors)."""
-        return _frozen(np.array([(d.pivot, d.base, d.direction) for d in self.digits]))
+        """Each digit's pivot, its arm from the pivot to its base, and its direction, at zero
+        abduction: ``(n_digits, 3, 3)`` (metres; unit vectors)."""
+        rows = np.array([(d.pivot, d.base, d.direction) for d in self.digits])
+        rows[:, 1] -= rows[:, 0]
+        return _frozen(rows)
 
     @cached_property
     def tip_radii(self) -> FloatArray:

@@ -190,14 +190,19 @@ def _slabs(
             keep = keep | maybe[:, digit]
         points, index = points[keep], index[keep]
     palm = np.matmul(points[None] - t[:, None], R)  # (P, N, 3), palm frame
-    # In each digit's plane: off-plane ``off``, along the digit ``a``, along the normal ``h``;
-    # the off-plane test first, as it leaves few points to place in the plane.
-    off_all = np.matmul(palm, v.T) - np.sum(bases * v, axis=1)  # (P, N, D)
-    p, n, d = np.nonzero(np.abs(off_all) < widest + reach)
-    o = off_all[p, n, d]
-    at = palm[p, n]  # (M, 3)
-    a = (np.matmul(at, u.T) - np.sum(bases * u, axis=1))[np.arange(len(d)), d]
-    h = at[:, 2] - bases[d, 2]
+    # In each digit's plane: off-plane ``off``, along the digit ``a``, along the normal ``h``
+    # (both in-plane coordinates of every point at once, as one product); the off-plane test
+    # first, as it leaves few points to place in the plane.
+    D = len(bases)
+    planes = np.matmul(palm, np.concatenate([v, u]).T)  # (P, N, 2 D)
+    off_all = planes[..., :D] - np.sum(bases * v, axis=1)  # (P, N, D)
+    flat = np.flatnonzero(np.abs(off_all) < widest + reach)
+    d = flat % D
+    pn = flat // D
+    o = off_all.reshape(-1)[flat]
+    a = planes.reshape(-1, 2 * D)[pn, D + d] - np.sum(bases * u, axis=1)[d]
+    h = palm.reshape(-1, 3)[pn, 2] - bases[d, 2]
+    p, n = np.divmod(pn, len(points))
     # Only points the digit can reach: within its length (plus radius) of its base.
     length = (hand.link_lengths.sum(axis=1) + widest + reach)[d]
     near = o**2 + a**2 + h**2 <= length**2
@@ -347,7 +352,8 @@ def _group_any(values: BoolArray, group: IntArray, count: int) -> BoolArray:
 class _Swept:
     """The coarse sweep of :func:`_sweep`: the slab entries the digits may meet, whether
     each group (pose * D + digit) touches at each sample ``hits`` (G, K), and a lower bound
-    ``least`` (K, E) of each entry's gap (m) at each sample up to its group's first touch."""
+    ``least`` (K, E) of each entry's gap (m) at each sample up to its group's first touch
+    (no rows when only whether a group touches was asked)."""
 
     slabs: Slabs
     fractions: FloatArray
@@ -395,11 +401,15 @@ def _sweep(
             radii, T, np.broadcast_to(plane, (P, *plane.shape)), frames, obstacles.ground_z
         )
         hits |= np.transpose(ground_gaps <= 0.0, (0, 2, 1)).reshape(G, samples)
-    axes = _segments(plane)  # (K, D, J) each
+    # The link axes (K, D, J, 4) and tip points (K, D, 2) of every sample, gathered at once
+    # for the pairs tested below.
+    axes = np.stack(_segments(plane), axis=-1)
+    tips = plane[:, :, -1]
     # Only a group's first touch matters: sweep the samples in chunks and drop the entries of
     # groups that have touched; within a chunk, test only the (sample, entry) pairs inside
-    # that sample's box, whose distance bounds the gap of the others from below.
-    least = np.full((samples, len(digit)), np.inf)
+    # that sample's box, whose distance bounds the gap of the others from below (kept for
+    # the refinement of first contacts; whether a group touches needs no bound).
+    least = np.full((0 if any_touch else samples, len(digit)), np.inf)
     pending = np.ones(len(digit), dtype=bool)
     begins = range(0, samples, _CHUNK)
     for begin in reversed(begins) if any_touch else begins:
@@ -413,20 +423,23 @@ def _sweep(
         box = _box_distance(
             slabs.a[entries], slabs.h[entries], low[ks][:, d], high[ks][:, d]
         )  # (k, n)
-        least[ks[:, None], entries] = box
+        if not any_touch:
+            least[ks[:, None], entries] = box
         row, col = np.nonzero(box == 0.0)
         k, e = ks[row], entries[col]
         dk = digit[e]
+        pair_axes = axes[k, dk]  # (n, J, 4)
         gap = _gaps(
             radii[dk],
             slabs.a[e],
             slabs.h[e],
             slabs.off[e],
-            tuple(v[k, dk] for v in axes),  # type: ignore[arg-type]
-            plane[k, dk, -1],
+            (pair_axes[..., 0], pair_axes[..., 1], pair_axes[..., 2], pair_axes[..., 3]),
+            tips[k, dk],
         )
         gap = _least(gap)
-        least[k, e] = gap
+        if not any_touch:
+            least[k, e] = gap
         touch = gap <= 0.0
         hits[slabs.group[e[touch]], k[touch]] = True
     return _Swept(slabs=slabs, fractions=fractions, hits=hits, least=least)
@@ -515,12 +528,13 @@ def first_contacts(
         per_pose = np.moveaxis(pts.reshape(M, P, D, *pts.shape[2:]), 1, 0)  # (P, M, D, ...)
         ground_gap = _ground_gap(radii, T, per_pose, frames, obstacles.ground_z)
         g = entries.group
+        axes = np.stack(_segments(pts), axis=-1)[:, g]  # (M, E, J, 4)
         gaps = _gaps(
             radii[g % D],
             entries.a,
             entries.h,
             entries.off,
-            tuple(v[:, g] for v in _segments(pts)),  # type: ignore[arg-type]
+            (axes[..., 0], axes[..., 1], axes[..., 2], axes[..., 3]),
             pts[:, g, -1],
         )
         return gaps, np.moveaxis(ground_gap, 0, 1).reshape(M, G)

@@ -193,8 +193,8 @@ def plan_features(
             f"{span * 1e3:.0f} mm hand {the_hand.name!r} can span; accepted: objects up to "
             f"{span * 1e3:.0f} mm"
         )
-    sets = candidate_sets(features, options=opts)
     by_id: dict[int, FeatureLike] = {int(f.id): PreparedFeature(f) for f in features}
+    sets = candidate_sets(list(by_id.values()), options=opts)
     grasps: list[Grasp] = []
     failures: list[Failure] = []
     if preshape not in PLANNED_TASKS:

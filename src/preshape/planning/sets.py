@@ -211,9 +211,14 @@ def azimuth_counts(normals: FloatArray, *, max_tilt: float) -> NDArray[np.int64]
     """(B,) int, how many of ``normals`` (N, 3) unit vectors lie within ``max_tilt`` (rad) of
     the horizontal plane, per azimuth bin of :data:`AZIMUTH_BINS` (bin k starts at
     2πk / B)."""
-    counts: NDArray[np.int64] = cut_counts(
-        np.zeros((len(normals), 3)), normals, np.zeros(1), slab=1.0, max_tilt=max_tilt
-    )[0]
+    feature = PreparedFeature(_Surface(np.zeros((len(normals), 3)), normals))
+    return feature_azimuth_counts(feature, max_tilt=max_tilt)
+
+
+def feature_azimuth_counts(feature: PreparedFeature, *, max_tilt: float) -> NDArray[np.int64]:
+    """:func:`azimuth_counts` of a feature's normals."""
+    bins = feature.azimuth_bins[feature.tilt <= max_tilt]
+    counts: NDArray[np.int64] = np.bincount(bins, minlength=AZIMUTH_BINS).astype(np.int64)
     return counts
 
 
@@ -277,8 +282,7 @@ def candidate_sets(
     info = {int(f.id): horizontal_normal(f) for f in features}
     centroid = {int(f.id): np.asarray(f.points, dtype=float).mean(axis=0) for f in features}
     counts = {
-        int(f.id): azimuth_counts(np.asarray(f.normals, dtype=float), max_tilt=opts.max_tilt)
-        for f in features
+        int(f.id): feature_azimuth_counts(prepared(f), max_tilt=opts.max_tilt) for f in features
     }
     usable = [fid for fid, c in counts.items() if np.any(c >= MIN_BIN_POINTS)]
     curved = [int(f.id) for f in features if f.kind in CURVED_KINDS]
