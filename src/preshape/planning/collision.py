@@ -420,12 +420,16 @@ def _sweep(
         ks = np.arange(begin, min(begin + _CHUNK, samples))
         entries = np.flatnonzero(pending)
         d = digit[entries]
-        box = _box_distance(
-            slabs.a[entries], slabs.h[entries], low[ks][:, d], high[ks][:, d]
-        )  # (k, n)
-        if not any_touch:
+        lo, hi = low[ks][:, d], high[ks][:, d]  # (k, n, 2)
+        a, h = slabs.a[entries], slabs.h[entries]
+        if any_touch:
+            # Inside the box is a box distance of 0.
+            box_in = (a >= lo[..., 0]) & (a <= hi[..., 0]) & (h >= lo[..., 1]) & (h <= hi[..., 1])
+            row, col = np.nonzero(box_in)
+        else:
+            box = _box_distance(a, h, lo, hi)  # (k, n)
             least[ks[:, None], entries] = box
-        row, col = np.nonzero(box == 0.0)
+            row, col = np.nonzero(box == 0.0)
         k, e = ks[row], entries[col]
         dk = digit[e]
         pair_axes = axes[k, dk]  # (n, J, 4)
