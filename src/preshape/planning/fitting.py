@@ -242,32 +242,75 @@ def _depth(fit: Fit) -> float:
     return float(fit.T_world_palm[2, 3] - fit.height)
 
 
-def _search(
+@dataclass(frozen=True, eq=False)
+class _Lines:
+    """The closure lines of every (thumb candidate, abduction), for searches over palm
+    positions: the thumb contacts ``point`` (C, 2) and palm axes ``x_axis``, ``y_axis``
+    (C, 2); the thumb base ``b_t`` (A, 3); and per finger slot (1, 2) its digit's base
+    ``B`` (A, 2), closing direction ``w`` and its normal (C, A, 2), and the cut points'
+    distances along and across the closure direction, ``along`` and ``across`` (C, A, Q),
+    with whether each cut normal faces the digit, ``facing`` (C, A, 1, Q)."""
+
+    candidates: NDArray[np.int64]
+    point: FloatArray
+    x_axis: FloatArray
+    y_axis: FloatArray
+    b_t: FloatArray
+    fingers: tuple[
+        tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray], ...
+    ]
+
+
+def _lines(
     cuts: tuple[_Cut, _Cut, _Cut],
     hand: Hand,
-    table: PreshapeTable,
     candidates: NDArray[np.int64],
     abductions: FloatArray,
-    positions: FloatArray,
-    hit_width: float,
-) -> dict[str, FloatArray]:
-    """Evaluate every (thumb candidate, abduction, position) at once.
-
-    ``candidates`` (C,) indices into the thumb cut; ``abductions`` (A,) radians;
-    ``positions`` (C, A, S) (or broadcastable) metres, the thumb contact's distance from the
-    thumb base along +x.
-    Returns arrays over (C, A, S): ``distance`` (root sum of squares, inf when infeasible),
-    ``angle`` (root sum of squares, rad), ``r``, and the per-digit ``t`` (C, A, S, 3) and
-    contact indices ``index`` (C, A, S, 3).
-    """
+) -> _Lines:
+    """The closure lines of thumb contacts ``candidates`` (C,) (indices into the thumb cut)
+    at ``abductions`` (A,) radians."""
     thumb_cut = cuts[0]
     ti, (f1, f2) = hand.thumb_index, hand.finger_indices
     point = thumb_cut.centres[candidates]  # (C, 2)
     x_axis = -thumb_cut.normals[candidates]  # (C, 2)
     y_axis = np.stack([x_axis[:, 1], -x_axis[:, 0]], axis=-1)
     bases, u = digit_frames(hand, abductions)  # (A, D, 3)
-    b_t = bases[:, ti]  # (A, 3)
-    s = np.broadcast_to(positions, (len(candidates), len(abductions), positions.shape[-1]))
+    fingers = []
+    for slot, digit in ((1, f1), (2, f2)):
+        cut = cuts[slot]
+        B, U = bases[:, digit, :2], u[:, digit, :2]  # (A, 2)
+        w = -(U[None, :, 0:1] * x_axis[:, None, :] + U[None, :, 1:2] * y_axis[:, None, :])
+        normal = np.stack([w[..., 1], -w[..., 0]], axis=-1)  # (C, A, 2)
+        along = np.einsum("qi,cai->caq", cut.centres, w)
+        across = np.einsum("qi,cai->caq", cut.centres, normal)
+        facing = (np.einsum("qi,cai->caq", cut.normals, w) < -0.1)[:, :, None, :]
+        fingers.append((B, w, normal, along, across, facing))
+    return _Lines(candidates, point, x_axis, y_axis, bases[:, ti], tuple(fingers))
+
+
+def _search(
+    cuts: tuple[_Cut, _Cut, _Cut],
+    lines: _Lines,
+    table: PreshapeTable,
+    positions: FloatArray,
+    hit_width: float,
+) -> dict[str, FloatArray]:
+    """Evaluate every (thumb candidate, abduction, position) of ``lines`` at once.
+
+    ``positions`` (C, A, S) (or broadcastable) metres, the thumb contact's distance from the
+    thumb base along +x.
+    Returns arrays over (C, A, S): ``distance`` (root sum of squares, inf when infeasible),
+    ``angle`` (root sum of squares, rad), ``r``, and the per-digit ``t`` (C, A, S, 3) and
+    contact indices ``index`` (C, A, S, 3).
+    """
+    candidates, point, x_axis, y_axis, b_t = (
+        lines.candidates,
+        lines.point,
+        lines.x_axis,
+        lines.y_axis,
+        lines.b_t,
+    )
+    s = np.broadcast_to(positions, (len(candidates), len(b_t), positions.shape[-1]))
     origin = (
         point[:, None, None, :]
         - (b_t[None, :, None, 0] + s)[..., None] * x_axis[:, None, None, :]
@@ -279,27 +322,19 @@ def _search(
     angle2 = np.zeros(shape)
     t[..., 0] = s
     index[..., 0] = candidates[:, None, None]
-    for slot, digit in ((1, f1), (2, f2)):
+    for slot, (B, w, normal, cut_along, cut_across, facing) in enumerate(lines.fingers, 1):
         cut = cuts[slot]
-        B, U = bases[:, digit, :2], u[:, digit, :2]  # (A, 2)
         base = (
             origin
             + B[None, :, None, 0:1] * x_axis[:, None, None, :]
             + B[None, :, None, 1:2] * y_axis[:, None, None, :]
         )  # (C, A, S, 2)
-        w = -(U[None, :, 0:1] * x_axis[:, None, :] + U[None, :, 1:2] * y_axis[:, None, :])
         # Distances along and across each closure line (C, A, S, Q), from the cut points' and
         # the digit bases' projections taken apart, so that no (C, A, S, Q, 2) array is made.
-        normal = np.stack([w[..., 1], -w[..., 0]], axis=-1)  # (C, A, 2)
-        along = (
-            np.einsum("qi,cai->caq", cut.centres, w)[:, :, None, :]
-            - np.einsum("casi,cai->cas", base, w)[..., None]
-        )
+        along = cut_along[:, :, None, :] - np.einsum("casi,cai->cas", base, w)[..., None]
         lateral = np.abs(
-            np.einsum("qi,cai->caq", cut.centres, normal)[:, :, None, :]
-            - np.einsum("casi,cai->cas", base, normal)[..., None]
+            cut_across[:, :, None, :] - np.einsum("casi,cai->cas", base, normal)[..., None]
         )
-        facing = (np.einsum("qi,cai->caq", cut.normals, w) < -0.1)[:, :, None, :]
         hit = (lateral <= max(hit_width, cut.width)) & facing
         along = np.where(hit, along, np.inf)
         best = np.argmin(along, axis=-1)
@@ -376,9 +411,8 @@ def _fit_at(
     # Thumb contacts nearer the middle of the thumb's cut curve are preferred among ties.
     centre = thumb_cut.centres.mean(axis=0)
     offcentre = np.linalg.norm(thumb_cut.centres[candidates] - centre, axis=1)
-    coarse = _search(
-        cuts, hand, table, candidates, abductions, positions[:, None, :], options.hit_width
-    )
+    lines = _lines(cuts, hand, candidates, abductions)
+    coarse = _search(cuts, lines, table, positions[:, None, :], options.hit_width)
     if not np.isfinite(coarse["distance"]).any():
         return Fit(False, _no_meeting_reason(gset, height, options))
     # Refine the position of every (candidate, abduction) about its coarse best.
@@ -389,7 +423,7 @@ def _fit_at(
         axis=-1,
     )
     fine_positions = best_s + np.linspace(-ds, ds, 13)
-    fine = _search(cuts, hand, table, candidates, abductions, fine_positions, options.hit_width)
+    fine = _search(cuts, lines, table, fine_positions, options.hit_width)
     pick = _best(fine, offcentre[:, None, None] * np.ones(fine["distance"].shape), options)
     if pick is None:
         return Fit(False, _no_meeting_reason(gset, height, options))
@@ -405,10 +439,8 @@ def _fit_at(
         around = s_value + np.linspace(-ds, ds, 13)
         last = _search(
             cuts,
-            hand,
+            _lines(cuts, hand, candidates[c : c + 1], finer),
             table,
-            candidates[c : c + 1],
-            finer,
             around[None, None, :],
             options.hit_width,
         )
