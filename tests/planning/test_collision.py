@@ -13,6 +13,8 @@ from preshape.planning.collision import (
     GROUND,
     NOTHING,
     Obstacles,
+    _box_distance,
+    _in_box,
     clearance_at,
     first_contacts,
     meets_object,
@@ -227,3 +229,17 @@ def test_clearance_of_a_trajectory_that_holds_a_link_still_matches_one_at_a_time
         assert obj[i] == alone_obj[0]
         assert ground[i] == alone_ground[0]
     assert np.ptp(obj) > 1e-3  # the openings differ, so the moving links were measured
+
+
+@settings(deadline=None, derandomize=True, max_examples=50)
+@given(
+    values=st.lists(
+        st.sampled_from([-1e-3, -5e-324, 0.0, 5e-324, 1e-3, 0.0125, 0.02]), min_size=6, max_size=6
+    )
+)
+def test_the_box_test_by_comparisons_is_a_box_distance_of_zero(values: list[float]) -> None:
+    a, h, low_a, low_h, high_a, high_h = (np.array([v]) for v in values)
+    low, high = np.stack([low_a, low_h], axis=-1), np.stack([high_a, high_h], axis=-1)
+    inside = (low_a <= a <= high_a) and (low_h <= h <= high_h)
+    assert bool(_in_box(a, h, low, high)[0]) == inside
+    assert bool(_box_distance(a, h, low, high)[0] == 0.0) == inside

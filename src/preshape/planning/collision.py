@@ -340,6 +340,15 @@ def _box_distance(a: FloatArray, h: FloatArray, low: FloatArray, high: FloatArra
     return distance
 
 
+def _in_box(a: FloatArray, h: FloatArray, low: FloatArray, high: FloatArray) -> BoolArray:
+    """Whether points (a, h) lie in the boxes ``low``..``high`` (..., 2): where
+    :func:`_box_distance` is 0, by comparisons alone."""
+    inside: BoolArray = (
+        (a >= low[..., 0]) & (a <= high[..., 0]) & (h >= low[..., 1]) & (h <= high[..., 1])
+    )
+    return inside
+
+
 def _group_any(values: BoolArray, group: IntArray, count: int) -> BoolArray:
     """Whether any entry of each group is True: values ``(E, M)`` → ``(count, M)``."""
     out = np.zeros((count, values.shape[1]), dtype=bool)
@@ -390,10 +399,10 @@ def _sweep(
     radii = _radii(hand)
     grow = radii.max(axis=1)[:, None]
     low, high = plane.min(axis=2) - grow, plane.max(axis=2) + grow  # (K, D, 2)
-    inside = _box_distance(
-        slabs.a, slabs.h, low.min(axis=0)[slabs.group % D], high.max(axis=0)[slabs.group % D]
+    digits = slabs.group % D
+    slabs = _keep(
+        slabs, _in_box(slabs.a, slabs.h, low.min(axis=0)[digits], high.max(axis=0)[digits])
     )
-    slabs = _keep(slabs, inside == 0.0)
     digit = slabs.group % D
     hits = np.zeros((G, samples), dtype=bool)
     if ground:
@@ -423,9 +432,7 @@ def _sweep(
         lo, hi = low[ks][:, d], high[ks][:, d]  # (k, n, 2)
         a, h = slabs.a[entries], slabs.h[entries]
         if any_touch:
-            # Inside the box is a box distance of 0.
-            box_in = (a >= lo[..., 0]) & (a <= hi[..., 0]) & (h >= lo[..., 1]) & (h <= hi[..., 1])
-            row, col = np.nonzero(box_in)
+            row, col = np.nonzero(_in_box(a, h, lo, hi))
         else:
             box = _box_distance(a, h, lo, hi)  # (k, n)
             least[ks[:, None], entries] = box
