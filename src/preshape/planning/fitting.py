@@ -374,11 +374,14 @@ def _fit_at(
 ) -> Fit:
     roles = hand.role_indices
     radius = [hand.digits[roles[k]].tip_radius for k in ("thumb", "finger1", "finger2")]
-    cuts = (
-        _cut(features[gset.thumb], height, radius[0], options),
-        _cut(features[gset.finger1], height, radius[1], options),
-        _cut(features[gset.finger2], height, radius[2], options),
-    )
+    # A feature that serves two digits of equal tip radius (both fingers on one, or a curved
+    # feature against itself) is cut once.
+    made: dict[tuple[int, float], _Cut] = {}
+    for fid, tip in zip(gset.ids, radius, strict=True):
+        if (fid, tip) not in made:
+            made[fid, tip] = _cut(features[fid], height, tip, options)
+    thumb, finger1, finger2 = (made[key] for key in zip(gset.ids, radius, strict=True))
+    cuts = (thumb, finger1, finger2)
     for role, cut, fid in zip(("thumb", "finger1", "finger2"), cuts, gset.ids, strict=True):
         if len(cut.centres) < _MIN_CUT_POINTS:
             return Fit(
