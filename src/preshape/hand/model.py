@@ -111,8 +111,9 @@ class Abduction:
 class Hand:
     """A complete hand description (see the module docstring for conventions).
 
-    The derived values below are computed once per hand (the arrays read-only): the planner
-    reads them thousands of times per plan.
+    The derived values below are computed once per hand (the arrays read-only; the role
+    mapping anew, as a caller may change it): the planner reads them thousands of times per
+    plan.
     """
 
     name: str
@@ -148,7 +149,7 @@ class Hand:
         first, second = (i for i in range(self.n_digits) if i != self.thumb_index)
         return first, second
 
-    @cached_property
+    @property
     def role_indices(self) -> dict[str, int]:
         """Digit index of each role: ``thumb``, ``finger1``, ``finger2``."""
         f1, f2 = self.finger_indices
