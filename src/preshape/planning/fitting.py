@@ -34,7 +34,7 @@ from preshape.hand import Hand, digit_frames, forward_kinematics
 from preshape.planning.collision import Obstacles, palm_gap
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable, radial_offset
-from preshape.planning.sets import FeatureLike, FloatArray, GraspingSet
+from preshape.planning.sets import FeatureLike, FloatArray, GraspingSet, prepared
 
 _MIN_CUT_POINTS = 3
 _MAX_CUT_POINTS = 40
@@ -85,8 +85,9 @@ def height_range(
     features: list[FeatureLike], hand: Hand, *, options: PlanOptions, ground_z: float = 0.0
 ) -> tuple[float, float]:
     """Heights (m) at which the aperture plane cuts every feature with tips above the ground."""
-    lows = [float(np.min(np.asarray(f.points)[:, 2])) for f in features]
-    highs = [float(np.max(np.asarray(f.points)[:, 2])) for f in features]
+    heights = [prepared(f).by_height[0] for f in features]
+    lows = [float(z[0]) for z in heights]
+    highs = [float(z[-1]) for z in heights]
     tip = max(d.tip_radius for d in hand.digits)
     return max([*lows, ground_z + tip + options.ground_clearance]), min(highs)
 
@@ -103,15 +104,11 @@ def choose_height(
     costs = np.zeros((len(features), len(heights)))
     valid = np.ones(len(heights), dtype=bool)
     for i, f in enumerate(features):
-        z = np.asarray(f.points)[:, 2]
-        tilt = np.abs(np.arcsin(np.clip(np.asarray(f.normals)[:, 2], -1.0, 1.0)))
         # The points within the slab of a height are a run of the points sorted by height:
         # count and sum them by the run's ends.
-        order = np.argsort(z)
-        z, tilt = z[order], tilt[order]
+        z, total = prepared(f).by_height
         begin, end = _slab_runs(z, heights, options.slab)
         counts = end - begin
-        total = np.concatenate([[0.0], np.cumsum(tilt)])
         valid &= counts >= _MIN_CUT_POINTS
         costs[i] = (total[end] - total[begin]) / np.maximum(counts, 1)
     if not valid.any():
@@ -155,12 +152,11 @@ def _slab_runs(
 
 
 def _cut(feature: FeatureLike, height: float, tip_radius: float, options: PlanOptions) -> _Cut:
-    points = np.asarray(feature.points, dtype=float)
-    normals = np.asarray(feature.normals, dtype=float)
+    data = prepared(feature)
+    points, normals = data.points, data.normals
     keep = np.abs(points[:, 2] - height) <= options.slab
-    flat = np.hypot(normals[:, 0], normals[:, 1])
-    keep &= np.arctan2(np.abs(normals[:, 2]), flat) <= options.max_tilt
-    p, n, flat = points[keep], normals[keep], flat[keep]
+    keep &= data.tilt <= options.max_tilt
+    p, n, flat = points[keep], normals[keep], data.flat[keep]
     horizontal = n[:, :2] / np.maximum(flat, 1e-12)[:, None]
     if len(p) > 1:
         mean = horizontal.mean(axis=0)
@@ -246,32 +242,75 @@ def _depth(fit: Fit) -> float:
     return float(fit.T_world_palm[2, 3] - fit.height)
 
 
-def _search(
+@dataclass(frozen=True, eq=False)
+class _Lines:
+    """The closure lines of every (thumb candidate, abduction), for searches over palm
+    positions: the thumb contacts ``point`` (C, 2) and palm axes ``x_axis``, ``y_axis``
+    (C, 2); the thumb base ``b_t`` (A, 3); and per finger slot (1, 2) its digit's base
+    ``B`` (A, 2), closing direction ``w`` and its normal (C, A, 2), and the cut points'
+    distances along and across the closure direction, ``along`` and ``across`` (C, A, Q),
+    with whether each cut normal faces the digit, ``facing`` (C, A, 1, Q)."""
+
+    candidates: NDArray[np.int64]
+    point: FloatArray
+    x_axis: FloatArray
+    y_axis: FloatArray
+    b_t: FloatArray
+    fingers: tuple[
+        tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray], ...
+    ]
+
+
+def _lines(
     cuts: tuple[_Cut, _Cut, _Cut],
     hand: Hand,
-    table: PreshapeTable,
     candidates: NDArray[np.int64],
     abductions: FloatArray,
-    positions: FloatArray,
-    hit_width: float,
-) -> dict[str, FloatArray]:
-    """Evaluate every (thumb candidate, abduction, position) at once.
-
-    ``candidates`` (C,) indices into the thumb cut; ``abductions`` (A,) radians;
-    ``positions`` (C, A, S) (or broadcastable) metres, the thumb contact's distance from the
-    thumb base along +x.
-    Returns arrays over (C, A, S): ``distance`` (root sum of squares, inf when infeasible),
-    ``angle`` (root sum of squares, rad), ``r``, and the per-digit ``t`` (C, A, S, 3) and
-    contact indices ``index`` (C, A, S, 3).
-    """
+) -> _Lines:
+    """The closure lines of thumb contacts ``candidates`` (C,) (indices into the thumb cut)
+    at ``abductions`` (A,) radians."""
     thumb_cut = cuts[0]
     ti, (f1, f2) = hand.thumb_index, hand.finger_indices
     point = thumb_cut.centres[candidates]  # (C, 2)
     x_axis = -thumb_cut.normals[candidates]  # (C, 2)
     y_axis = np.stack([x_axis[:, 1], -x_axis[:, 0]], axis=-1)
     bases, u = digit_frames(hand, abductions)  # (A, D, 3)
-    b_t = bases[:, ti]  # (A, 3)
-    s = np.broadcast_to(positions, (len(candidates), len(abductions), positions.shape[-1]))
+    fingers = []
+    for slot, digit in ((1, f1), (2, f2)):
+        cut = cuts[slot]
+        B, U = bases[:, digit, :2], u[:, digit, :2]  # (A, 2)
+        w = -(U[None, :, 0:1] * x_axis[:, None, :] + U[None, :, 1:2] * y_axis[:, None, :])
+        normal = np.stack([w[..., 1], -w[..., 0]], axis=-1)  # (C, A, 2)
+        along = np.einsum("qi,cai->caq", cut.centres, w)
+        across = np.einsum("qi,cai->caq", cut.centres, normal)
+        facing = (np.einsum("qi,cai->caq", cut.normals, w) < -0.1)[:, :, None, :]
+        fingers.append((B, w, normal, along, across, facing))
+    return _Lines(candidates, point, x_axis, y_axis, bases[:, ti], tuple(fingers))
+
+
+def _search(
+    cuts: tuple[_Cut, _Cut, _Cut],
+    lines: _Lines,
+    table: PreshapeTable,
+    positions: FloatArray,
+    hit_width: float,
+) -> dict[str, FloatArray]:
+    """Evaluate every (thumb candidate, abduction, position) of ``lines`` at once.
+
+    ``positions`` (C, A, S) (or broadcastable) metres, the thumb contact's distance from the
+    thumb base along +x.
+    Returns arrays over (C, A, S): ``distance`` (root sum of squares, inf when infeasible),
+    ``angle`` (root sum of squares, rad), ``r``, and the per-digit ``t`` (C, A, S, 3) and
+    contact indices ``index`` (C, A, S, 3).
+    """
+    candidates, point, x_axis, y_axis, b_t = (
+        lines.candidates,
+        lines.point,
+        lines.x_axis,
+        lines.y_axis,
+        lines.b_t,
+    )
+    s = np.broadcast_to(positions, (len(candidates), len(b_t), positions.shape[-1]))
     origin = (
         point[:, None, None, :]
         - (b_t[None, :, None, 0] + s)[..., None] * x_axis[:, None, None, :]
@@ -283,27 +322,19 @@ def _search(
     angle2 = np.zeros(shape)
     t[..., 0] = s
     index[..., 0] = candidates[:, None, None]
-    for slot, digit in ((1, f1), (2, f2)):
+    for slot, (B, w, normal, cut_along, cut_across, facing) in enumerate(lines.fingers, 1):
         cut = cuts[slot]
-        B, U = bases[:, digit, :2], u[:, digit, :2]  # (A, 2)
         base = (
             origin
             + B[None, :, None, 0:1] * x_axis[:, None, None, :]
             + B[None, :, None, 1:2] * y_axis[:, None, None, :]
         )  # (C, A, S, 2)
-        w = -(U[None, :, 0:1] * x_axis[:, None, :] + U[None, :, 1:2] * y_axis[:, None, :])
         # Distances along and across each closure line (C, A, S, Q), from the cut points' and
         # the digit bases' projections taken apart, so that no (C, A, S, Q, 2) array is made.
-        normal = np.stack([w[..., 1], -w[..., 0]], axis=-1)  # (C, A, 2)
-        along = (
-            np.einsum("qi,cai->caq", cut.centres, w)[:, :, None, :]
-            - np.einsum("casi,cai->cas", base, w)[..., None]
-        )
+        along = cut_along[:, :, None, :] - np.einsum("casi,cai->cas", base, w)[..., None]
         lateral = np.abs(
-            np.einsum("qi,cai->caq", cut.centres, normal)[:, :, None, :]
-            - np.einsum("casi,cai->cas", base, normal)[..., None]
+            cut_across[:, :, None, :] - np.einsum("casi,cai->cas", base, normal)[..., None]
         )
-        facing = (np.einsum("qi,cai->caq", cut.normals, w) < -0.1)[:, :, None, :]
         hit = (lateral <= max(hit_width, cut.width)) & facing
         along = np.where(hit, along, np.inf)
         best = np.argmin(along, axis=-1)
@@ -343,11 +374,14 @@ def _fit_at(
 ) -> Fit:
     roles = hand.role_indices
     radius = [hand.digits[roles[k]].tip_radius for k in ("thumb", "finger1", "finger2")]
-    cuts = (
-        _cut(features[gset.thumb], height, radius[0], options),
-        _cut(features[gset.finger1], height, radius[1], options),
-        _cut(features[gset.finger2], height, radius[2], options),
-    )
+    # A feature that serves two digits of equal tip radius (both fingers on one, or a curved
+    # feature against itself) is cut once.
+    made: dict[tuple[int, float], _Cut] = {}
+    for fid, tip in zip(gset.ids, radius, strict=True):
+        if (fid, tip) not in made:
+            made[fid, tip] = _cut(features[fid], height, tip, options)
+    thumb, finger1, finger2 = (made[key] for key in zip(gset.ids, radius, strict=True))
+    cuts = (thumb, finger1, finger2)
     for role, cut, fid in zip(("thumb", "finger1", "finger2"), cuts, gset.ids, strict=True):
         if len(cut.centres) < _MIN_CUT_POINTS:
             return Fit(
@@ -380,9 +414,8 @@ def _fit_at(
     # Thumb contacts nearer the middle of the thumb's cut curve are preferred among ties.
     centre = thumb_cut.centres.mean(axis=0)
     offcentre = np.linalg.norm(thumb_cut.centres[candidates] - centre, axis=1)
-    coarse = _search(
-        cuts, hand, table, candidates, abductions, positions[:, None, :], options.hit_width
-    )
+    lines = _lines(cuts, hand, candidates, abductions)
+    coarse = _search(cuts, lines, table, positions[:, None, :], options.hit_width)
     if not np.isfinite(coarse["distance"]).any():
         return Fit(False, _no_meeting_reason(gset, height, options))
     # Refine the position of every (candidate, abduction) about its coarse best.
@@ -393,7 +426,7 @@ def _fit_at(
         axis=-1,
     )
     fine_positions = best_s + np.linspace(-ds, ds, 13)
-    fine = _search(cuts, hand, table, candidates, abductions, fine_positions, options.hit_width)
+    fine = _search(cuts, lines, table, fine_positions, options.hit_width)
     pick = _best(fine, offcentre[:, None, None] * np.ones(fine["distance"].shape), options)
     if pick is None:
         return Fit(False, _no_meeting_reason(gset, height, options))
@@ -409,10 +442,8 @@ def _fit_at(
         around = s_value + np.linspace(-ds, ds, 13)
         last = _search(
             cuts,
-            hand,
+            _lines(cuts, hand, candidates[c : c + 1], finer),
             table,
-            candidates[c : c + 1],
-            finer,
             around[None, None, :],
             options.hit_width,
         )
