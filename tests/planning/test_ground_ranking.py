@@ -1,11 +1,14 @@
-"""Ranking: grasps whose digits could be driven into the table by the wrist's vertical error
-come after those that keep clear of it."""
+"""The wrist's vertical error and the table: step 4 lifts the aperture plane so that a low palm
+does not land the tips on the table or on the base a post stands on, and grasps whose digits
+could still be driven into the table come after those that keep clear of it."""
 
 import numpy as np
+import pytest
 
 from preshape import plan
 from preshape.hand import forward_kinematics, load_hand
 from preshape.planning import Grasp
+from preshape.planning.planner import _ground_shortfall
 from preshape.sensing.objects import composite, cuboid, cylinder
 from preshape.sensing.striper import scan_object
 
@@ -25,7 +28,7 @@ def _lowest(grasp: Grasp) -> float:
     return float(np.min(heights)) - 0.008
 
 
-def test_a_post_on_a_low_box_is_grasped_by_the_post() -> None:
+def test_a_post_on_a_low_box_is_grasped_above_the_reach_of_a_low_palm() -> None:
     base = cuboid((0.06, 0.05, 0.02))
     lift = np.eye(4)
     lift[2, 3] = 0.015
@@ -37,13 +40,16 @@ def test_a_post_on_a_low_box_is_grasped_by_the_post() -> None:
     result = plan(scans, task="lateral", wrist_error=0.01)
     best = result.best
     assert best is not None
-    # The sides of the 20 mm box score better (their normals oppose exactly), but closing
-    # on them the digits pass within 10 mm of the table: the post's grasp comes first.
-    assert result.grasps[1].score < best.score
-    assert _lowest(result.grasps[1]) < 0.01
-    assert _lowest(best) >= 0.01
     assert min(c.point[2] for c in best.contacts) > 0.02  # on the post, above the box
-    # Without a vertical wrist error the box's sides win by score.
+    # With the palm 10 mm low the tips still meet the post above the box's top, at 20 mm:
+    # the post is grasped high enough, not at the middle of its side (35 mm).
+    assert best.aperture_plane_z >= 0.02 + 0.008 + 0.01
+    assert _ground_shortfall(best, load_hand("paper"), 0.01, 0.0) == 0.0
+    # Without a vertical wrist error the box's sides win by score; their digits pass within
+    # 10 mm of the table, which a grasp under a vertical error ranks last.
     flat = plan(scans, task="lateral", wrist_error=(0.01, 0.01, 0.0)).best
     assert flat is not None
     assert max(c.point[2] for c in flat.contacts) < 0.02
+    shortfall = _ground_shortfall(flat, load_hand("paper"), 0.01, 0.0)
+    assert shortfall == pytest.approx(0.01 - _lowest(flat), abs=1e-3)
+    assert shortfall > 0.0

@@ -14,9 +14,9 @@ from preshape.errors import PlanningError
 from preshape.hand import Preshape, forward_kinematics, load_hand, solve_preshape, task_deviation
 from preshape.planning import GraspingSet, PlanOptions, candidate_sets
 from preshape.planning.collision import obstacles_from
-from preshape.planning.fitting import choose_height, fit_preshape
+from preshape.planning.fitting import choose_height, fit_preshape, support_height
 from preshape.planning.preshapes import preshape_table, radial_offset
-from preshape.sensing.objects import cuboid, sphere
+from preshape.sensing.objects import composite, cuboid, cylinder, sphere
 from preshape.sensing.scenes import scene_object
 
 PAPER = load_hand("paper")
@@ -93,6 +93,47 @@ def test_planar_features_put_the_aperture_plane_mid_range(exact: Exact) -> None:
     sides = [f for f in features if abs(f.normals[0, 2]) < 0.5]
     height = choose_height(sides, 0, 0.01, 0.03, options=OPTIONS)
     assert height == pytest.approx(0.02, abs=OPTIONS.height_step)
+
+
+@pytest.mark.parametrize(
+    ("above", "expected"),
+    [
+        (0.015, 0.02),  # below the middle: the middle stays
+        (0.025, 0.025),  # above it: the middle rises to it
+        (0.045, 0.03),  # above the range: its top
+    ],
+)
+def test_planar_features_rise_from_the_middle_to_the_height_asked(
+    exact: Exact, above: float, expected: float
+) -> None:
+    features = exact(cuboid((0.04, 0.06, 0.04)))
+    sides = [f for f in features if abs(f.normals[0, 2]) < 0.5]
+    height = choose_height(sides, 0, 0.01, 0.03, options=OPTIONS, above=above)
+    assert height is not None
+    assert height >= min(above, 0.03) - 1e-9
+    assert height == pytest.approx(expected, abs=OPTIONS.height_step)
+
+
+def test_a_height_asked_above_every_cut_leaves_the_middle(exact: Exact) -> None:
+    # The sides of a 20 mm box are cut up to 20 mm: from 25 mm up no height cuts them.
+    features = exact(cuboid((0.04, 0.06, 0.02)))
+    sides = [f for f in features if abs(f.normals[0, 2]) < 0.5]
+    height = choose_height(sides, 0, 0.006, 0.03, options=OPTIONS, above=0.025)
+    assert height == pytest.approx(0.018, abs=OPTIONS.height_step)
+
+
+def test_a_post_stands_on_the_top_of_its_base(exact: Exact) -> None:
+    base = cuboid((0.06, 0.05, 0.02))
+    lift = np.eye(4)
+    lift[2, 3] = 0.015
+    post = cylinder(0.012, 0.035).transformed(lift)
+    features = exact(composite([base, post], name="box-with-post"))
+    scene = obstacles_from(features, voxel=OPTIONS.voxel)
+    side = next(f for f in features if f.kind == "cylinder")
+    assert support_height([side], scene, options=OPTIONS) == pytest.approx(0.02, abs=2e-4)
+    # The base's sides stand on the ground.
+    walls = [f for f in features if f.kind == "plane" and abs(f.normals[0, 2]) < 0.5]
+    assert support_height(walls[:1], scene, options=OPTIONS) == 0.0
 
 
 @settings(deadline=None, derandomize=True, max_examples=6)

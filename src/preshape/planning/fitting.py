@@ -5,7 +5,9 @@
    the ground.
 4. The height chosen minimises the mean angle between the plane and the contact normals along
    each cut curve, the thumb's feature and the fingers' features weighted equally; when every
-   feature is a plane, it is the middle of the range.
+   feature is a plane, it is the middle of the range. Under a vertical wrist error the range
+   starts, where it can, high enough that the tips, lowered by that error, still clear the
+   surface below the features (the ground, or the top of a base the features stand on).
 5. The thumb closes along the inward normal of its cut curve at its contact: the palm's +x
    axis is the reverse of the outward normal there.
 6. The aperture — palm position along the thumb's closure, common tip offset r and abduction
@@ -91,12 +93,34 @@ def height_range(
     return max([*lows, ground_z + tip + options.ground_clearance]), min(highs)
 
 
+def support_height(
+    features: list[FeatureLike], obstacles: Obstacles, *, options: PlanOptions
+) -> float:
+    """Height (m) of what the tips would land on below ``features``: the highest obstacle
+    point under their lowest point whose outward normal faces up, tilted out of the
+    horizontal by more than a contact's ``options.max_tilt`` (the top of a base a post
+    stands on), else the ground."""
+    lowest = min(float(np.min(np.asarray(f.points)[:, 2])) for f in features)
+    facing_up = obstacles.normals[:, 2] > math.sin(options.max_tilt)
+    below = facing_up & (obstacles.points[:, 2] < lowest)
+    return max(obstacles.ground_z, float(np.max(obstacles.points[below, 2], initial=-np.inf)))
+
+
 def choose_height(
-    features: list[FeatureLike], thumb: int, low: float, high: float, *, options: PlanOptions
+    features: list[FeatureLike],
+    thumb: int,
+    low: float,
+    high: float,
+    *,
+    options: PlanOptions,
+    above: float = -math.inf,
 ) -> float | None:
     """Step 4: the aperture plane height in ``[low, high]``, or None if no height cuts all.
 
     ``features[thumb]`` is the thumb's feature; the others are the fingers' (each once).
+    Heights from ``above`` (m; ``high`` if it is higher) up are chosen from when one of
+    them cuts every feature, and the middle of the range rises to it (the planar sets'
+    height, and the one among equally good heights).
     """
     count = max(math.floor((high - low) / options.height_step) + 1, 1)
     heights = np.linspace(low, high, count) if count > 1 else np.array([0.5 * (low + high)])
@@ -116,7 +140,13 @@ def choose_height(
         costs[i] = (total[end] - total[begin]) / np.maximum(counts, 1)
     if not valid.any():
         return None
-    middle = 0.5 * (low + high)
+    floor = max(low, min(above, high))
+    preferred = valid & (heights >= floor - 1e-9)
+    if preferred.any():
+        valid = preferred
+    else:
+        floor = low
+    middle = max(0.5 * (low + high), floor)
     if all(f.kind == "plane" for f in features):
         score = np.zeros(len(heights))
     else:
@@ -190,11 +220,15 @@ def fit_preshape(
     *,
     options: PlanOptions,
     within: tuple[float, float] | None = None,
+    lift: float = 0.0,
 ) -> Fit:
     """Steps 2-7 for ``gset``: the aperture plane, wrist pose and preshape joints.
 
     ``within`` (low, high) m, when given, narrows the heights step 4 chooses from to that
     interval of the feasible range (the planner's other heights when the first one fails).
+    Otherwise step 4 keeps, where the range allows, to heights at which the tips, ``lift``
+    (m, the wrist's vertical error) lower, clear :func:`support_height` by
+    ``ground_clearance``: lower down a low palm lands them on the table or the base.
     """
     members = [features[i] for i in dict.fromkeys(gset.ids)]
     low, high = height_range(members, hand, options=options, ground_z=obstacles.ground_z)
@@ -206,11 +240,16 @@ def fit_preshape(
             f"(their common heights end at {high * 1e3:.1f} mm, the tips need "
             f"{low * 1e3:.1f} mm)",
         )
+    above = -math.inf
     if within is not None:
         low, high = max(low, within[0]), min(high, within[1])
+    elif lift > 0:
+        tip = max(d.tip_radius for d in hand.digits)
+        support = support_height(members, obstacles, options=options)
+        above = support + tip + options.ground_clearance + lift
     floor, first = low, math.nan
     for _ in range(3):
-        height = choose_height(members, 0, floor, high, options=options)
+        height = choose_height(members, 0, floor, high, options=options, above=above)
         if height is None:
             return Fit(
                 False,

@@ -324,14 +324,27 @@ def _ground_gap(grasp: Grasp, hand: Hand, scene: Obstacles) -> float:
 
 
 def _plan_at(
-    gset: GraspingSet, context: _Context, *, within: tuple[float, float] | None = None
+    gset: GraspingSet,
+    context: _Context,
+    *,
+    within: tuple[float, float] | None = None,
+    lift: bool = True,
 ) -> tuple[Grasp | str, float, float]:
     """The grasp of one set with the aperture plane ``within`` (low, high) m (None: the
-    whole feasible range), or the reason there is none; the plane's height (NaN where no
-    height cuts the set's features) and the abduction (rad; NaN where no aperture was
-    fitted)."""
+    whole feasible range, where the tips clear the table under the wrist's vertical error
+    if ``lift``), or the reason there is none; the plane's height (NaN where no height cuts
+    the set's features) and the abduction (rad; NaN where no aperture was fitted)."""
     features, hand, task, table, scene, error, options = context
-    fit = fit_preshape(gset, features, hand, table, scene, options=options, within=within)
+    fit = fit_preshape(
+        gset,
+        features,
+        hand,
+        table,
+        scene,
+        options=options,
+        within=within,
+        lift=error[2] if lift else 0.0,
+    )
     if not fit:
         return fit.reason, math.nan if within is not None else fit.height, math.nan
     assert fit.joints is not None  # a feasible fit has every array
