@@ -8,12 +8,14 @@ from typing import Any
 import numpy as np
 import pytest
 
+from preshape import plan
 from preshape.errors import PlanningError
 from preshape.hand import load_hand
 from preshape.planning import GraspingSet, PlanOptions, plan_features
 from preshape.planning.fitting import choose_height, height_range
 from preshape.planning.planner import nearest_first, opposed_heights
-from preshape.sensing.objects import cuboid, sphere
+from preshape.sensing.objects import composite, cuboid, sphere
+from preshape.sensing.striper import scan_object
 
 PAPER = load_hand("paper")
 Exact = Callable[..., list[Any]]
@@ -104,3 +106,25 @@ def test_retried_heights_are_where_the_cut_curves_oppose(exact: Exact) -> None:
 def test_retry_counts_must_be_whole_numbers(name: str, bad: object) -> None:
     with pytest.raises(PlanningError, match=name):
         PlanOptions(**{name: bad})  # type: ignore[arg-type]
+
+
+def test_a_low_step_falls_back_to_the_middle_of_its_sides_with_other_abductions() -> None:
+    # The 20 mm sides of a step's lower block are cut up to 18 mm, too low for the tips to
+    # clear the table with the palm 10 mm low. Step 4 first takes the top of the range; no
+    # set grasps there nor at the other heights, so the middle of the range (step 4 without
+    # the vertical error) is tried, where abducted fingers do grasp.
+    lower = cuboid((0.07, 0.04, 0.02))
+    shift = np.eye(4)
+    shift[:3, 3] = (0.012, 0.0, 0.01)
+    c = math.sqrt(0.5)
+    turn = np.array([[c, -c, 0.0, 0.0], [c, c, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0, 0, 0, 1.0]])
+    step = composite([lower, cuboid((0.03, 0.03, 0.025)).transformed(shift)], name="step")
+    result = plan(scan_object(step.transformed(turn)), task="precision", wrist_error=0.01)
+    best = result.best
+    assert best is not None
+    note = best.trajectories[best.strategy.trajectory.value]
+    first = float(note.split("step 4's aperture plane at ")[1].split(" mm")[0]) * 1e-3
+    assert first >= 0.0175  # the top of the sides' range
+    assert best.aperture_plane_z < first - 0.003  # nearer the middle
+    grid = np.linspace(PAPER.abduction.lower, PAPER.abduction.upper, 6)
+    assert np.min(np.abs(grid - best.joints["preshape"].abduction)) < 1e-9

@@ -200,11 +200,20 @@ def plan_features(
         table = preshape_table(the_hand, preshape, grid=101)
         context = _Context(by_id, the_hand, preshape, table, scene, error, opts)
         firsts = [_plan_at(gset, context) for gset in sets]
-        # Only an object no set grasps where steps 4 and 6 put the aperture is tried again.
-        again = not any(isinstance(first[0], Grasp) for first in firsts)
-        for gset, (result, height, abduction) in zip(sets, firsts, strict=True):
-            if again and not isinstance(result, Grasp):
-                result = _retry_set(gset, result, height, abduction, context)
+        results = [first[0] for first in firsts]
+        # Only an object no set grasps where steps 4 and 6 put the aperture is tried again:
+        # at other heights, then, if none grasps there either, at the middle of the range
+        # and with other abductions.
+        for heights in (True, False):
+            if any(isinstance(result, Grasp) for result in results):
+                break
+            results = [
+                first
+                if isinstance(first, Grasp)
+                else _retry_set(gset, first, h, d, context, heights=heights)
+                for gset, (first, h, d) in zip(sets, firsts, strict=True)
+            ]
+        for gset, result in zip(sets, results, strict=True):
             if isinstance(result, Grasp):
                 grasps.append(result)
             else:
@@ -271,16 +280,24 @@ def opposed_heights(
 
 
 def _retry_set(
-    gset: GraspingSet, first: str, height: float, abduction: float, context: _Context
+    gset: GraspingSet,
+    first: str,
+    height: float,
+    abduction: float,
+    context: _Context,
+    *,
+    heights: bool,
 ) -> Grasp | str:
     """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m)
     and step 6's ``abduction`` (rad; NaN where no aperture was fitted), or ``first``.
 
     Most often a corner of the wrist error box lifts a digit over a small face or shifts it
-    beside one. The other heights of the feasible range are tried, nearest first, and then,
-    at step 4's height, other abductions of the fingers (unless the options hold it); the
-    grasp found records why the first was rejected. A retried grasp's expanded preshape
-    must also clear the ground by ``ground_clearance`` more than the box's half-height.
+    beside one. With ``heights`` the other heights of the feasible range are tried, nearest
+    first; without, the middle of the range (step 4 without the wrist's vertical error,
+    when that moved it) and, at the height step 4 takes there, other abductions of the
+    fingers (unless the options hold it). The grasp found records why the first was
+    rejected. A retried grasp's expanded preshape must also clear the ground by
+    ``ground_clearance`` more than the box's half-height.
     """
     if math.isnan(height):
         return first
@@ -289,11 +306,24 @@ def _retry_set(
     # A retried height may be nearer the ground than step 4's: there the grasp's
     # expanded preshape must clear the ground even with the palm the box's half-height low.
     ground_need = options.ground_clearance + error[2]
-    tries: list[tuple[tuple[float, float], PlanOptions]] = [
-        ((h - half, h + half), options)
-        for h in opposed_heights(gset, features, hand, height, scene.ground_z, options)
-    ]
-    if options.fixed_abduction is None and options.other_abductions > 0:
+    note = (
+        f"; step 4's aperture plane at {height * 1e3:.1f} mm with step 6's abduction "
+        f"gave no grasp ({first})"
+    )
+    tries: list[tuple[tuple[float, float], PlanOptions]] = []
+    if heights:
+        tries = [
+            ((h - half, h + half), options)
+            for h in opposed_heights(gset, features, hand, height, scene.ground_z, options)
+        ]
+    elif error[2] > 0:
+        # Step 4 as the paper has it, at the middle of the range, and its abductions.
+        result, height, abduction = _plan_at(gset, context, lift=False)
+        if isinstance(result, Grasp):
+            return _noted(result, note)
+        if math.isnan(height):
+            return first
+    if not heights and options.fixed_abduction is None and options.other_abductions > 0:
         grid = np.linspace(hand.abduction.lower, hand.abduction.upper, options.other_abductions)
         step = (hand.abduction.upper - hand.abduction.lower) / (4 * options.other_abductions)
         # Where step 6 found no aperture at all, from the fingers held parallel outwards.
@@ -306,14 +336,16 @@ def _retry_set(
     for within, opts in tries:
         result, _, _ = _plan_at(gset, context._replace(options=opts), within=within)
         if isinstance(result, Grasp) and _ground_gap(result, hand, scene) >= ground_need:
-            note = (
-                f"; step 4's aperture plane at {height * 1e3:.1f} mm with step 6's abduction "
-                f"gave no grasp ({first})"
-            )
-            kind = result.strategy.trajectory.value
-            notes = {**result.trajectories, kind: result.trajectories[kind] + note}
-            return replace(result, trajectories=notes)
+            return _noted(result, note)
     return first
+
+
+def _noted(grasp: Grasp, note: str) -> Grasp:
+    """``grasp`` with ``note`` added to its chosen trajectory's record."""
+    kind = grasp.strategy.trajectory.value
+    return replace(
+        grasp, trajectories={**grasp.trajectories, kind: grasp.trajectories[kind] + note}
+    )
 
 
 def _ground_gap(grasp: Grasp, hand: Hand, scene: Obstacles) -> float:
