@@ -1,6 +1,7 @@
 """Executing planned grasps: a good grasp holds, an open hand drops, penetration, seeds, CLI."""
 
 import json
+import math
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -13,12 +14,14 @@ import preshape
 from preshape.cli.main import main
 from preshape.errors import SimError
 from preshape.planning import plan_to_dict, write_plan
+from preshape.sensing.scenes import scene_object
 from preshape.sim import (
     Protocol,
     Simulation,
     closed_grasp,
     grasp_from_plan,
     load_object,
+    make_object,
     make_simulation,
     run_trial,
     sample_wrist_errors,
@@ -66,11 +69,13 @@ def test_the_squeeze_is_balanced_and_the_digits_barely_sink_in(
     data = closed_grasp(cuboid_sim, grasp)
     m = cuboid_sim.model
     # The driven (proximal) servos: the thumb, opposing both fingers, squeezes as hard as the
-    # two together; each was set 1 N·m (2 N·m) beyond where it stalled, and gives up a little
-    # of it as the contact settles.
+    # two together; each was set its torque limit (3 N·m, the thumb's 6 N·m) beyond where it
+    # stalled, and gives up a little of it as the contact settles.
     torque = {d: float(data.actuator(f"{d}_proximal").force[0]) for d in ("thumb", "finger1")}
+    limit = float(m.actuator_forcerange[m.actuator("finger1_proximal").id, 1])
+    assert limit == pytest.approx(3.0)
     assert torque["thumb"] == pytest.approx(2.0 * torque["finger1"], rel=0.05)
-    assert 0.5 < torque["finger1"] <= 1.0
+    assert 0.6 * limit < torque["finger1"] <= limit
     depth = [
         -data.contact[i].dist
         for i in range(data.ncon)
@@ -80,6 +85,25 @@ def test_the_squeeze_is_balanced_and_the_digits_barely_sink_in(
     assert depth
     assert max(depth) < 1e-3  # MuJoCo's default contact softness lets them sink about 4 mm
     assert m.geom_solref[m.geom("thumb_tip").id][0] == pytest.approx(0.004)
+
+
+def test_a_heavy_object_held_off_its_centre_of_mass_needs_the_full_squeeze(
+    cuboid_plan: dict[str, Any],
+) -> None:
+    # The cuboid moved 3 cm along the faces the digits close on, 1 kg (a full bottle lying on
+    # its side, grasped off its middle): its weight turns it about the contacts with
+    # 0.3 N·m, which the digits resist only by squeezing hard.
+    hand, grasp = grasp_from_plan(cuboid_plan)
+    T = np.eye(4)
+    T[:3, 3] = 0.03 * grasp.T_world_palm[:3, 1]
+    obj = make_object(scene_object("cuboid").mesh, name="heavy", mass=1.0, T_world_object=T)
+    sim = make_simulation(hand, obj)
+    held = run_trial(sim, grasp)
+    assert held, held.reason
+    weak = run_trial(sim, grasp, protocol=Protocol(squeeze=1.0 / 3.0))
+    assert not weak
+    assert weak.reason.startswith(("dropped", "slipped"))
+    assert weak.rotation > held.rotation + math.radians(15.0)
 
 
 def test_an_open_hand_drops_the_object(cuboid_plan: dict[str, Any], cuboid_sim: Simulation) -> None:

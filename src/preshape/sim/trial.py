@@ -5,10 +5,12 @@ as the planner's error box is), the digits to the expanded preshape, and the tri
 once if a hand geom starts more than 1 mm inside the object or the ground. The digits then
 close along the planned trajectory — PROXIMAL drives α, DISTAL drives β (γ follows through its
 coupling) — each target ramping to its joint limit until every digit has stalled, on the
-object or at the limit. A digit that stalls on a contact keeps its servo's target a squeeze
-torque beyond where it stopped, in proportion to its torque limit over the weakest digit's
-(1 N·m for a finger of the built-in hands; the thumb, which opposes both fingers, twice that),
-and the squeeze settles for 0.2 s. The wrist then rises 10 cm in 1 s and holds 1 s. The grasp
+object or at the limit. A digit that stalls on a contact squeezes as hard as its actuator
+can: its servo's target goes its torque limit over its gain beyond where it stopped (3 N·m for
+a finger of the built-in hands; the thumb, which opposes both fingers, twice that), and the
+squeeze settles for 0.2 s. A weaker squeeze lets a heavy object held off its centre of mass
+(a bottle lying on its side, grasped a few centimetres from its middle) turn out of the grasp.
+The wrist then rises 10 cm in 1 s and holds 1 s. The grasp
 held when the object rose at least 8 cm and moved less than 2 cm and 15° relative to the
 palm during lift and hold. The gravity test starts from the held grasp and turns gravity on the
 object to each of ±x, ±y, ±z (world) in turn; a grasp that did not hold the lift fails all six.
@@ -50,9 +52,9 @@ class Protocol:
 
     ``close_speed`` is the ramp of the driven joints' targets. A digit stalls when it touches
     the object (or the ground) and its driven joint lags its target by ``stall_lag``: its
-    target is then set ``squeeze`` N·m beyond where it stopped, scaled for each digit by its
-    actuator's torque limit over the weakest digit's (so a thumb of twice a finger's limit
-    squeezes as hard as the two fingers it opposes). Closure ends
+    target is then set ``squeeze`` times its actuator's torque limit (over the servo's gain)
+    beyond where it stopped, so each digit squeezes in proportion to its strength and a thumb
+    of twice a finger's limit as hard as the two fingers it opposes. Closure ends
     when every digit has stalled or rests at its joint limit (slower than ``stall_speed``), or
     after ``close_time``; the squeeze lasts ``squeeze_time``.
     """
@@ -312,7 +314,7 @@ class _Run:
         # Each digit squeezes in proportion to its strength (its torque limit): the thumb,
         # which opposes both fingers, as hard as the two together.
         limit = m.actuator_forcerange[self.actuators, 1]
-        offset = protocol.squeeze * (limit / limit.min()) / kp
+        offset = protocol.squeeze * limit / kp
         target = d.ctrl[self.actuators].copy()
         stopped = np.zeros(len(target), dtype=bool)
         for _ in range(round(protocol.close_time / dt)):
