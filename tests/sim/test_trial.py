@@ -69,13 +69,15 @@ def test_the_squeeze_is_balanced_and_the_digits_barely_sink_in(
     data = closed_grasp(cuboid_sim, grasp)
     m = cuboid_sim.model
     # The driven (proximal) servos: the thumb, opposing both fingers, squeezes as hard as the
-    # two together; each was set its torque limit (3 N·m, the thumb's 6 N·m) beyond where it
-    # stalled, and gives up a little of it as the contact settles.
+    # two together; each was set 1 N·m plus 0.2 N·m per newton of the object's weight (the
+    # thumb twice that) beyond where it stalled, and gives up a little of it as the contact
+    # settles.
     torque = {d: float(data.actuator(f"{d}_proximal").force[0]) for d in ("thumb", "finger1")}
-    limit = float(m.actuator_forcerange[m.actuator("finger1_proximal").id, 1])
-    assert limit == pytest.approx(3.0)
+    weight = cuboid_sim.object.mass * 9.81
+    squeeze = 1.0 + 0.2 * weight
+    assert 1.2 < squeeze < 3.0  # about 0.2 kg: above the base squeeze, below the limit
     assert torque["thumb"] == pytest.approx(2.0 * torque["finger1"], rel=0.05)
-    assert 0.6 * limit < torque["finger1"] <= limit
+    assert 0.5 * squeeze < torque["finger1"] <= squeeze
     depth = [
         -data.contact[i].dist
         for i in range(data.ncon)
@@ -87,12 +89,13 @@ def test_the_squeeze_is_balanced_and_the_digits_barely_sink_in(
     assert m.geom_solref[m.geom("thumb_tip").id][0] == pytest.approx(0.004)
 
 
-def test_a_heavy_object_held_off_its_centre_of_mass_needs_the_full_squeeze(
+def test_a_heavy_object_held_off_its_centre_of_mass_needs_a_squeeze_that_follows_its_weight(
     cuboid_plan: dict[str, Any],
 ) -> None:
     # The cuboid moved 3 cm along the faces the digits close on, 1 kg (a full bottle lying on
     # its side, grasped off its middle): its weight turns it about the contacts with
-    # 0.3 N·m, which the digits resist only by squeezing hard.
+    # 0.3 N·m, which the digits resist only by squeezing hard (1 + 0.2 * 9.81 N·m, nearly a
+    # finger's 3 N·m limit); a squeeze that ignores the weight lets it turn and drop.
     hand, grasp = grasp_from_plan(cuboid_plan)
     T = np.eye(4)
     T[:3, 3] = 0.03 * grasp.T_world_palm[:3, 1]
@@ -100,7 +103,7 @@ def test_a_heavy_object_held_off_its_centre_of_mass_needs_the_full_squeeze(
     sim = make_simulation(hand, obj)
     held = run_trial(sim, grasp)
     assert held, held.reason
-    weak = run_trial(sim, grasp, protocol=Protocol(squeeze=1.0 / 3.0))
+    weak = run_trial(sim, grasp, protocol=Protocol(squeeze_per_weight=0.0))
     assert not weak
     assert weak.reason.startswith(("dropped", "slipped"))
     assert weak.rotation > held.rotation + math.radians(15.0)

@@ -5,12 +5,14 @@ as the planner's error box is), the digits to the expanded preshape, and the tri
 once if a hand geom starts more than 1 mm inside the object or the ground. The digits then
 close along the planned trajectory — PROXIMAL drives α, DISTAL drives β (γ follows through its
 coupling) — each target ramping to its joint limit until every digit has stalled, on the
-object or at the limit. A digit that stalls on a contact squeezes as hard as its actuator
-can: its servo's target goes its torque limit over its gain beyond where it stopped (3 N·m for
-a finger of the built-in hands; the thumb, which opposes both fingers, twice that), and the
-squeeze settles for 0.2 s. A weaker squeeze lets a heavy object held off its centre of mass
-(a bottle lying on its side, grasped a few centimetres from its middle) turn out of the grasp.
-The wrist then rises 10 cm in 1 s and holds 1 s. The grasp
+object or at the limit. A digit that stalls on a contact keeps its servo's target a squeeze
+torque beyond where it stopped: 1 N·m plus 0.2 N·m per newton of the object's weight for a
+finger of the built-in hands (a grip force that follows the load, as a hand weighing the object
+at its wrist sets it), at most its torque limit, and in proportion to the torque limits (the
+thumb, which opposes both fingers, twice a finger's). The squeeze settles for 0.2 s. Too weak a
+squeeze lets a heavy object held off its centre of mass (a bottle lying on its side, grasped a
+few centimetres from its middle) turn out of the grasp; too strong a one turns a light object
+held by slightly unbalanced tips. The wrist then rises 10 cm in 1 s and holds 1 s. The grasp
 held when the object rose at least 8 cm and moved less than 2 cm and 15° relative to the
 palm during lift and hold. The gravity test starts from the held grasp and turns gravity on the
 object to each of ±x, ±y, ±z (world) in turn; a grasp that did not hold the lift fails all six.
@@ -52,9 +54,11 @@ class Protocol:
 
     ``close_speed`` is the ramp of the driven joints' targets. A digit stalls when it touches
     the object (or the ground) and its driven joint lags its target by ``stall_lag``: its
-    target is then set ``squeeze`` times its actuator's torque limit (over the servo's gain)
-    beyond where it stopped, so each digit squeezes in proportion to its strength and a thumb
-    of twice a finger's limit as hard as the two fingers it opposes. Closure ends
+    target is then set a squeeze torque beyond where it stopped, ``squeeze`` N·m plus
+    ``squeeze_per_weight`` N·m per newton of the object's weight (m), at most the weakest
+    digit's torque limit, and scaled for each digit by its actuator's torque limit over the
+    weakest digit's (so a thumb of twice a finger's limit squeezes as hard as the two fingers it
+    opposes). Closure ends
     when every digit has stalled or rests at its joint limit (slower than ``stall_speed``), or
     after ``close_time``; the squeeze lasts ``squeeze_time``.
     """
@@ -64,6 +68,7 @@ class Protocol:
     stall_lag: float = 0.02
     stall_speed: float = 0.05
     squeeze: float = 1.0
+    squeeze_per_weight: float = 0.2
     squeeze_time: float = 0.2
     lift_height: float = 0.10
     lift_time: float = 1.0
@@ -314,7 +319,9 @@ class _Run:
         # Each digit squeezes in proportion to its strength (its torque limit): the thumb,
         # which opposes both fingers, as hard as the two together.
         limit = m.actuator_forcerange[self.actuators, 1]
-        offset = protocol.squeeze * limit / kp
+        weight = float(m.body_subtreemass[self.sim.object_body]) * GRAVITY
+        torque = min(protocol.squeeze + protocol.squeeze_per_weight * weight, limit.min())
+        offset = torque * (limit / limit.min()) / kp
         target = d.ctrl[self.actuators].copy()
         stopped = np.zeros(len(target), dtype=bool)
         for _ in range(round(protocol.close_time / dt)):
