@@ -144,6 +144,25 @@ def test_a_patch_smaller_than_a_fingertip_is_removed() -> None:
     assert any(abs(f.centroid[2] - 0.028) < 1e-3 for f in fine.features)
 
 
+def test_the_sides_of_a_slab_thinner_than_the_fingertip_hold_its_contact_disk() -> None:
+    # A 16 mm thick slab (a sponge, a padlock) turned 45° so that both views see all four
+    # sides: the sides are too low for the 8 mm fingertip's disk, not for its contact patch
+    # of half that radius, and form two opposing pairs.
+    T = np.eye(4)
+    T[:2, :2] = [[np.sqrt(0.5), -np.sqrt(0.5)], [np.sqrt(0.5), np.sqrt(0.5)]]
+    scans = scan_object(cuboid((0.08, 0.06, 0.016)).transformed(T), noise=1.0, seed=3)
+    sides = [f for f in segment(scans).features if abs(f.normal[2]) < 0.1]
+    assert len(sides) == 4
+    normals = np.array([f.normal for f in sides])
+    assert np.allclose(np.sort(normals @ normals.T, axis=1)[:, 0], -1.0, atol=0.02)
+    for f in sides:
+        assert 0.002 < np.ptp(f.points[:, 2]) < 0.016
+    whole_tip = segment(scans, options=SegmentOptions(contact_fraction=1.0))
+    assert [f.normal[2] for f in whole_tip.features] == pytest.approx([1.0], abs=0.01)
+    with pytest.raises(SegmentationError, match="contact_fraction"):
+        SegmentOptions(contact_fraction=0.0)
+
+
 def test_fragmented_parts_are_cut_by_the_opening() -> None:
     _, _, seg = scanned("cuboid-60x40x30")
     by_id = {p.id: p for p in seg.patches}

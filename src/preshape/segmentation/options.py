@@ -50,8 +50,12 @@ class SegmentOptions:
             seen nearly edge-on).
         min_radius: spheres and cylinders of smaller radius (m) are not fitted: a seed on the
             rounded band of a crease would otherwise claim both faces.
-        fingertip_radius: radius (m) of the fingertip disk of the erosion/dilation that keeps
-            graspable features.
+        fingertip_radius: radius (m) of the fingertip; a surface of less area than its disk is
+            not graspable.
+        contact_fraction: radius of the disk of the erosion/dilation that keeps graspable
+            features, as a fraction of ``fingertip_radius``: the contact patch of a soft
+            (rubber-coated) hemispherical tip is smaller than the tip, so a face narrower than
+            the tip's diameter (the side of a 2 cm thick sponge or padlock) still holds it.
         drop_ground: drop points within ``ground_sigmas * sigma`` of the table z = 0.
         ground_sigmas: see ``drop_ground``.
     """
@@ -74,6 +78,7 @@ class SegmentOptions:
     min_steep_patch: int = 12
     min_radius: float = 0.008
     fingertip_radius: float = 0.008
+    contact_fraction: float = 0.5
     drop_ground: bool = True
     ground_sigmas: float = 3.0
 
@@ -102,6 +107,10 @@ class SegmentOptions:
         if not 0 < self.normal_tolerance < np.pi / 2:
             raise SegmentationError(
                 f"option normal_tolerance must be in (0, pi/2) rad, got {self.normal_tolerance}"
+            )
+        if not 0 < self.contact_fraction <= 1:
+            raise SegmentationError(
+                f"option contact_fraction must be in (0, 1], got {self.contact_fraction}"
             )
         if self.min_seed < 1:
             raise SegmentationError(f"option min_seed must be at least 1, got {self.min_seed}")

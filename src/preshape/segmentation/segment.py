@@ -103,7 +103,7 @@ def segment(
             v: fingertip_opening(
                 views[v].points,
                 m,
-                radius=options.fingertip_radius,
+                radius=options.contact_fraction * options.fingertip_radius,
                 spacing=views[v].spacing if views[v].scan.intrinsics is None else None,
             )
             if whole[i].area >= disk
