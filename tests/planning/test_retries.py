@@ -108,11 +108,12 @@ def test_retry_counts_must_be_whole_numbers(name: str, bad: object) -> None:
         PlanOptions(**{name: bad})  # type: ignore[arg-type]
 
 
-def test_a_low_step_falls_back_to_the_middle_of_its_sides_with_other_abductions() -> None:
+def test_a_low_step_falls_back_to_the_middle_of_its_sides() -> None:
     # The 20 mm sides of a step's lower block are cut up to 18 mm, too low for the tips to
     # clear the table with the palm 10 mm low. Step 4 first takes the top of the range; no
     # set grasps there nor at the other heights, so the middle of the range (step 4 without
-    # the vertical error) is tried, where abducted fingers do grasp.
+    # the vertical error) is tried, where abducted fingers do grasp (step 6's abduction or
+    # one of the other abductions tried there).
     lower = cuboid((0.07, 0.04, 0.02))
     shift = np.eye(4)
     shift[:3, 3] = (0.012, 0.0, 0.01)
@@ -126,5 +127,4 @@ def test_a_low_step_falls_back_to_the_middle_of_its_sides_with_other_abductions(
     first = float(note.split("step 4's aperture plane at ")[1].split(" mm")[0]) * 1e-3
     assert first >= 0.0175  # the top of the sides' range
     assert best.aperture_plane_z < first - 0.003  # nearer the middle
-    grid = np.linspace(PAPER.abduction.lower, PAPER.abduction.upper, 6)
-    assert np.min(np.abs(grid - best.joints["preshape"].abduction)) < 1e-9
+    assert best.joints["preshape"].abduction > math.radians(20)
