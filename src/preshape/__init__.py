@@ -13,6 +13,7 @@ from preshape.errors import (
     SegmentationError,
     SensingError,
     SimError,
+    TooWideError,
 )
 from preshape.planning import plan
 
@@ -27,6 +28,7 @@ __all__ = [
     "SegmentationError",
     "SensingError",
     "SimError",
+    "TooWideError",
     "__version__",
     "plan",
 ]

@@ -31,5 +31,9 @@ class PlanningError(PreshapeError):
     """A planning request is malformed (unknown task, object larger than the hand)."""
 
 
+class TooWideError(PlanningError):
+    """The object is wider at its narrowest than the hand can span."""
+
+
 class SimError(PreshapeError):
     """A plan, mesh or option given to the simulator is malformed."""

@@ -12,13 +12,14 @@ import pytest
 import trimesh
 
 from preshape import plan
-from preshape.errors import PlanningError, PreshapeError
+from preshape.errors import PlanningError, PreshapeError, TooWideError
 from preshape.hand import load_hand
 from preshape.planning import (
     PlanOptions,
     hand_span,
     plan_features,
     plan_to_dict,
+    prepare,
     read_plan,
     validate_plan,
     write_plan,
@@ -48,8 +49,32 @@ def test_an_object_wider_than_the_hand_spans_is_refused(exact: Exact) -> None:
     span = hand_span(load_hand("paper"))
     assert 0.1 < span < 0.25
     wide = exact(cuboid((span + 0.03, span + 0.03, 0.03)))
-    with pytest.raises(PlanningError, match="wider than"):
+    with pytest.raises(TooWideError, match="wider than"):
         plan_features(wide, task="precision")
+
+
+def _without_timings(data: dict[str, Any]) -> dict[str, Any]:
+    return {key: value for key, value in data.items() if key != "timings"}
+
+
+def test_an_input_prepared_once_plans_every_task_as_planning_it_afresh_does() -> None:
+    scans = scan_scene("cuboid")
+    prepared = prepare(scans)
+    assert prepared.segmentation > 0.0
+    assert prepared.plan_input.kind == "scanset"
+    for task in ("precision", "lateral"):
+        once = plan(prepared, task=task)
+        assert once.timings["segmentation"] == prepared.segmentation
+        afresh = plan(scans, task=task)
+        assert once.grasps
+        assert _without_timings(plan_to_dict(once)) == _without_timings(plan_to_dict(afresh))
+
+
+def test_a_source_of_another_kind_is_refused() -> None:
+    with pytest.raises(PlanningError, match="prepared input"):
+        plan(42, task="precision")  # type: ignore[arg-type]
+    with pytest.raises(PlanningError, match="got int"):
+        prepare(42)  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("bad", [-0.01, math.nan, [0.01, 0.01], "ten"])

@@ -15,9 +15,9 @@ import numpy as np
 
 from preshape.bench.naive import naive_grasp
 from preshape.bench.objects import BenchObject
-from preshape.errors import PlanningError, SimError
+from preshape.errors import PlanningError, SimError, TooWideError
 from preshape.hand import load_hand
-from preshape.planning import PlanOptions, plan, plan_to_dict
+from preshape.planning import PlanOptions, Prepared, plan, plan_to_dict, prepare
 from preshape.sensing.fusion import TABLE_HEIGHT, fuse
 from preshape.sensing.striper import scan_mesh
 from preshape.sim import (
@@ -121,29 +121,37 @@ def run_object(obj: BenchObject, config: BenchConfig) -> dict[str, Any]:
             }
         )
 
+    prepared: Prepared | None = None
+    try:
+        prepared = prepare(scans)
+        timings["segmentation"] += prepared.segmentation
+    except PlanningError as error:
+        # A scan the planner refuses (e.g. no graspable feature) is a result of the
+        # benchmark, not a reason to stop it.
+        refused = str(error)
     forced = {"planned": None, "proximal": "proximal", "distal": "distal"}
     for task in config.tasks:
         for variant, trajectory in forced.items():
-            try:
-                planned = plan(
-                    scans,
-                    task=task,
-                    hand=hand,
-                    wrist_error=config.wrist_error,
-                    options=PlanOptions(trajectory=trajectory),
-                )
-            except PlanningError as error:
-                if "can span" in str(error):
+            if prepared is None:
+                reason, data = refused, None
+            else:
+                try:
+                    planned = plan(
+                        prepared,
+                        task=task,
+                        hand=hand,
+                        wrist_error=config.wrist_error,
+                        options=PlanOptions(trajectory=trajectory),
+                    )
+                except TooWideError as error:
                     record["skipped"] = str(error)
                     record["results"] = []
                     return record
-                # Another refusal of this object's scan (e.g. no graspable feature) is a
-                # result of the benchmark, not a reason to stop it.
-                reason, data = str(error), None
-            else:
-                timings["segmentation"] += planned.timings["segmentation"]
-                timings["planning"] += planned.timings["planning"]
-                reason, data = planned.reason, plan_to_dict(planned)
+                except PlanningError as error:
+                    reason, data = str(error), None
+                else:
+                    timings["planning"] += planned.timings["planning"]
+                    reason, data = planned.reason, plan_to_dict(planned)
             if data is None or not data["grasps"]:
                 names = [variant] + (["no-expansion"] if variant == "planned" else [])
                 for name in names:

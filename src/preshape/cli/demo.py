@@ -25,10 +25,9 @@ from preshape.cli.plan import (
     digit_features,
     failure_label,
     make_folder,
-    plan_input,
     write_outputs,
 )
-from preshape.hand import digit_frames
+from preshape.hand import digit_frames, load_hand
 from preshape.planning.planfile import rejection
 from preshape.sensing.scenes import scan_scene, scene_names
 from preshape.viz.plan import format_deviation, plan_hand, range_figure
@@ -219,7 +218,7 @@ class DemoRow:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``preshape demo`` and return the exit code."""
-    from preshape.planning import PlanOptions, plan_to_dict
+    from preshape.planning import PlanOptions, plan, plan_to_dict, prepare
 
     out = Path(args.out)
     jobs: list[tuple[str, str, str, PlanOptions | None]] = [
@@ -231,10 +230,13 @@ def run(args: argparse.Namespace) -> int:
     make_folder(out)
     for scene in SCENES:
         range_figure(scan_scene(scene), out / f"{scene}-range.png", title=scene)
+    # Each scene is scanned, segmented and fused once for all its tasks.
+    prepared = {scene: prepare(scene) for scene in SCENES}
+    hand = load_hand("paper")
     for label, scene, task, options in jobs:
         t0 = time.perf_counter()
-        result = plan_input(
-            scene, task=task, hand="paper", wrist_error=WRIST_ERROR, options=options
+        result = plan(
+            prepared[scene], task=task, hand=hand, wrist_error=WRIST_ERROR, options=options
         )
         data = plan_to_dict(result)
         folder = f"{scene}-{task}" + ("" if options is None else "-abduction-0")

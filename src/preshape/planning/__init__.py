@@ -2,6 +2,8 @@
 trajectory choice under wrist error, expansion, contacts, quality and ranking.
 
 :func:`plan` plans from any input (a built-in scene name, a file, a scan set, features);
+:func:`prepare` scans, segments and fuses an input once, for :func:`plan` to plan it for
+several tasks;
 :func:`plan_features` from graspable features. A :class:`Plan` holds the ranked
 :class:`Grasp` values and the :class:`Failure` of every set that gave none;
 :func:`plan_to_dict` / :func:`write_plan` / :func:`read_plan` give the plan file
@@ -17,7 +19,7 @@ from preshape.planning.planfile import (
     validate_plan,
     write_plan,
 )
-from preshape.planning.planner import PLANNED_TASKS, hand_span, plan, plan_features
+from preshape.planning.planner import PLANNED_TASKS, hand_span, plan, plan_features, prepare
 from preshape.planning.result import (
     Closure,
     Contact,
@@ -27,6 +29,7 @@ from preshape.planning.result import (
     Leeway,
     Plan,
     PlanInput,
+    Prepared,
     Quality,
 )
 from preshape.planning.sets import FeatureLike, GraspingSet, candidate_sets
@@ -45,6 +48,7 @@ __all__ = [
     "Plan",
     "PlanInput",
     "PlanOptions",
+    "Prepared",
     "Quality",
     "candidate_sets",
     "hand_span",
@@ -52,6 +56,7 @@ __all__ = [
     "plan",
     "plan_features",
     "plan_to_dict",
+    "prepare",
     "read_plan",
     "validate_plan",
     "write_plan",

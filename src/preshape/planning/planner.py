@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from preshape.errors import PlanningError
+from preshape.errors import PlanningError, TooWideError
 from preshape.hand import (
     Hand,
     Preshape,
@@ -52,6 +52,7 @@ from preshape.planning.result import (
     Leeway,
     Plan,
     PlanInput,
+    Prepared,
     Quality,
 )
 from preshape.planning.sets import (
@@ -188,7 +189,7 @@ def plan_features(
     )
     width, span = _narrowest_width(scene.points), hand_span(the_hand)
     if width > span:
-        raise PlanningError(
+        raise TooWideError(
             f"the object is {width * 1e3:.0f} mm across at its narrowest, wider than the "
             f"{span * 1e3:.0f} mm hand {the_hand.name!r} can span; accepted: objects up to "
             f"{span * 1e3:.0f} mm"
@@ -499,31 +500,31 @@ def _above_table(cloud: PointCloud) -> PointCloud:
 _KINDS = {".npz": "scan", ".png": "depth", ".npy": "depth", ".pcd": "cloud", ".ply": "cloud"}
 
 
-def plan(
-    source: str | Path | ScanSet | PointCloud | Sequence[FeatureLike],
+def _bad_source(source: object, *, more: str = "") -> PlanningError:
+    return PlanningError(
+        f"source: expected a scene name, a path, a ScanSet, a PointCloud{more}, "
+        f"got {type(source).__name__}"
+    )
+
+
+def prepare(
+    source: str | Path | ScanSet | PointCloud,
     *,
-    task: Preshape | str,
-    hand: Hand | str | Path = "paper",
-    wrist_error: float | ArrayLike = 0.01,
     options: PlanOptions | None = None,
     segment_options: SegmentOptions | None = None,
-) -> Plan:
-    """Plan grasps from ``source``: a built-in scene name (:func:`scene_names`), a path (mesh,
-    scan ``.npz``, depth image with its camera JSON; see ``preshape.sensing.readers``), a
-    :class:`ScanSet`, a :class:`PointCloud` (a ``.ply`` or ``.pcd`` path reads one), or a list
-    of features.
+) -> Prepared:
+    """Scan, segment and fuse ``source`` once, for :func:`plan` to plan for any task: a
+    built-in scene name (:func:`scene_names`), a path (mesh, scan ``.npz``, depth image with
+    its camera JSON, ``.ply``/``.pcd`` cloud; see ``preshape.sensing.readers``), a
+    :class:`ScanSet` or a :class:`PointCloud`.
 
     Scenes and meshes are scanned by the simulated striper's two default views; the views (or
     the cloud, resampled by segmentation onto one virtual view per view id) are segmented
-    (``segment_options``) and the graspable features planned with :func:`plan_features`, the
-    rest of the points above the table serving as obstacles. Timings are recorded per stage.
+    (``segment_options``), and the points above the table fused, one per voxel of
+    ``options.voxel``, to serve as obstacles. An input with no graspable feature raises
+    :class:`PlanningError`.
     """
     start = time.perf_counter()
-    preshape = parse_task(task)
-    if isinstance(source, list | tuple):
-        return plan_features(
-            source, hand=hand, task=preshape, wrist_error=wrist_error, options=options
-        )
     kind: str
     data: ScanSet | PointCloud
     if isinstance(source, ScanSet):
@@ -544,10 +545,7 @@ def plan(
         if isinstance(data, PointCloud):
             kind = "cloud"  # a PLY without faces
     else:
-        raise PlanningError(
-            f"source: expected a scene name, a path, a ScanSet, a PointCloud or a list of "
-            f"features, got {type(source).__name__}"
-        )
+        raise _bad_source(source)
     sensed = time.perf_counter()
     segmentation = segment(data, options=segment_options)
     segmented = time.perf_counter()
@@ -566,24 +564,62 @@ def plan(
         )
     if not segmentation.features:
         raise PlanningError(f"input {label!r}: segmentation found no graspable feature")
-    result = plan_features(
-        segmentation.features,
-        hand=hand,
-        task=preshape,
-        wrist_error=wrist_error,
-        options=options,
+    return Prepared(
+        features=tuple(segmentation.features),
         obstacles=cloud.points,
         obstacle_normals=cloud.normals,
         plan_input=PlanInput(
             kind=kind, source=name, T_world_object=pose, n_views=n_views, n_points=n_points
         ),
+        sensing=sensed - start,
+        segmentation=segmented - sensed,
+    )
+
+
+def plan(
+    source: str | Path | ScanSet | PointCloud | Prepared | Sequence[FeatureLike],
+    *,
+    task: Preshape | str,
+    hand: Hand | str | Path = "paper",
+    wrist_error: float | ArrayLike = 0.01,
+    options: PlanOptions | None = None,
+    segment_options: SegmentOptions | None = None,
+) -> Plan:
+    """Plan grasps from ``source``: anything :func:`prepare` takes, an input it prepared
+    (planned as it is: ``segment_options`` do not apply), or a list of features.
+
+    The graspable features are planned with :func:`plan_features`, the rest of the points
+    above the table serving as obstacles. Timings are recorded per stage (those of a prepared
+    input are its own, once).
+    """
+    start = time.perf_counter()
+    preshape = parse_task(task)
+    if isinstance(source, Prepared):
+        prepared, before = source, source.sensing + source.segmentation
+    elif isinstance(source, str | Path | ScanSet | PointCloud):
+        prepared, before = prepare(source, options=options, segment_options=segment_options), 0.0
+    elif isinstance(source, list | tuple):
+        return plan_features(
+            source, hand=hand, task=preshape, wrist_error=wrist_error, options=options
+        )
+    else:
+        raise _bad_source(source, more=", a prepared input or a list of features")
+    result = plan_features(
+        prepared.features,
+        hand=hand,
+        task=preshape,
+        wrist_error=wrist_error,
+        options=options,
+        obstacles=prepared.obstacles,
+        obstacle_normals=prepared.obstacle_normals,
+        plan_input=prepared.plan_input,
     )
     return replace(
         result,
         timings={
-            "sensing": sensed - start,
-            "segmentation": segmented - sensed,
+            "sensing": prepared.sensing,
+            "segmentation": prepared.segmentation,
             "planning": result.timings["planning"],
-            "total": time.perf_counter() - start,
+            "total": before + time.perf_counter() - start,
         },
     )

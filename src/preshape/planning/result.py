@@ -121,6 +121,22 @@ class PlanInput:
 
 
 @dataclass(frozen=True, eq=False)
+class Prepared:
+    """An input made ready for planning (:func:`preshape.planning.prepare`): its graspable
+    ``features``, the fused points above the table ``obstacles`` (M, 3) m with their outward
+    ``obstacle_normals`` (M, 3), what was planned on (``plan_input``) and the seconds its
+    ``sensing`` and ``segmentation`` took. Planning it for several tasks or options
+    (:func:`preshape.planning.plan`) scans, segments and fuses once."""
+
+    features: tuple[FeatureLike, ...]
+    obstacles: FloatArray
+    obstacle_normals: FloatArray
+    plan_input: PlanInput
+    sensing: float
+    segmentation: float
+
+
+@dataclass(frozen=True, eq=False)
 class Plan:
     """The grasps planned for one object and task; falsy when there is none.
 

@@ -55,10 +55,10 @@ class Protocol:
     ``close_speed`` is the ramp of the driven joints' targets. A digit stalls when it touches
     the object (or the ground) and its driven joint lags its target by ``stall_lag``: its
     target is then set a squeeze torque beyond where it stopped, ``squeeze`` N·m plus
-    ``squeeze_per_weight`` N·m per newton of the object's weight (its mass times g), at most the weakest
-    digit's torque limit, and scaled for each digit by its actuator's torque limit over the
-    weakest digit's (so a thumb of twice a finger's limit squeezes as hard as the two fingers it
-    opposes). Closure ends
+    ``squeeze_per_weight`` N·m per newton of the object's weight (its mass times g), at most
+    the weakest digit's torque limit, and scaled for each digit by its actuator's torque limit
+    over the weakest digit's (so a thumb of twice a finger's limit squeezes as hard as the two
+    fingers it opposes). Closure ends
     when every digit has stalled or rests at its joint limit (slower than ``stall_speed``), or
     after ``close_time``; the squeeze lasts ``squeeze_time``.
     """
