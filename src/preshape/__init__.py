@@ -15,7 +15,7 @@ from preshape.errors import (
     SimError,
     TooWideError,
 )
-from preshape.planning import plan
+from preshape.planning import Prepared, plan, prepare
 
 __version__ = "0.1.0"
 
@@ -23,6 +23,7 @@ __version__ = "0.1.0"
 __all__ = [
     "HandError",
     "PlanningError",
+    "Prepared",
     "PreshapeError",
     "QualityError",
     "SegmentationError",
@@ -31,4 +32,5 @@ __all__ = [
     "TooWideError",
     "__version__",
     "plan",
+    "prepare",
 ]

@@ -70,6 +70,15 @@ def test_an_input_prepared_once_plans_every_task_as_planning_it_afresh_does() ->
         assert _without_timings(plan_to_dict(once)) == _without_timings(plan_to_dict(afresh))
 
 
+def test_a_prepared_input_is_planned_only_with_the_voxel_it_was_fused_with() -> None:
+    prepared = prepare("sphere", options=PlanOptions(voxel=0.002))
+    assert prepared.voxel == 0.002
+    assert prepared.seconds >= prepared.sensing + prepared.segmentation
+    with pytest.raises(PlanningError, match="2 mm voxel"):
+        plan(prepared, task="lateral")
+    assert plan(prepared, task="lateral", options=PlanOptions(voxel=0.002)).grasps
+
+
 def test_a_source_of_another_kind_is_refused() -> None:
     with pytest.raises(PlanningError, match="prepared input"):
         plan(42, task="precision")  # type: ignore[arg-type]

@@ -24,7 +24,8 @@ def register(subparsers: Any) -> None:
         help="segment range data into plane and quadric surface features",
         description=(
             "Segment INPUT into plane, sphere, cylinder and general quadric surfaces and print "
-            "the graspable features (those a fingertip of radius 8 mm fits on) in mm. INPUT is "
+            "the graspable features (those the 4 mm contact disk of an 8 mm fingertip fits on, "
+            "of at least the tip's disk in area) in mm. INPUT is "
             "a scan file (.npz), a mesh (scanned with the striper's defaults), a depth image "
             "(.png or .npy beside its camera .json) or a point cloud (.ply, .pcd), which is "
             "resampled onto one virtual range view per view id."

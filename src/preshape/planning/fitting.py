@@ -90,7 +90,7 @@ def height_range(
     heights = [prepared(f).by_height[0] for f in features]
     lows = [float(z[0]) for z in heights]
     highs = [float(z[-1]) for z in heights]
-    tip = max(d.tip_radius for d in hand.digits)
+    tip = float(hand.tip_radii.max())
     return max([*lows, ground_z + tip + options.ground_clearance]), min(highs)
 
 
@@ -240,7 +240,7 @@ def fit_preshape(
     if within is not None:
         low, high = max(low, within[0]), min(high, within[1])
     elif lift > 0:
-        tip = max(d.tip_radius for d in hand.digits)
+        tip = float(hand.tip_radii.max())
         support = support_height(members, obstacles, options=options)
         above = support + tip + options.ground_clearance + lift
     floor, first = low, math.nan

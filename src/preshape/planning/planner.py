@@ -134,7 +134,7 @@ def hand_span(hand: Hand) -> float:
     table = preshape_table(hand, Preshape.MANIPULATION, grid=41)
     q = np.broadcast_to(table.joints(table.maximum), (hand.n_digits, hand.n_joints))
     tips = forward_kinematics(hand, q, min(max(0.0, hand.abduction.lower), hand.abduction.upper))
-    radius = max(d.tip_radius for d in hand.digits)
+    radius = float(hand.tip_radii.max())
     return float(aperture_size(hand, tips[:, -1, :])) - 2.0 * radius
 
 
@@ -168,8 +168,9 @@ def plan_features(
     ``task`` names the preshape; ``wrist_error`` is the half-width (m) of the wrist error box,
     one value or (x, y, z); ``ground_z`` the table's height (m); ``obstacles`` (M, 3) m are
     further object points the hand must not hit (the rest of a scan), ``obstacle_normals``
-    (M, 3) their outward normals. Unknown tasks, NaN
-    features and objects wider than the hand spans raise :class:`PlanningError`.
+    (M, 3) their outward normals. Unknown tasks and NaN features raise
+    :class:`PlanningError`; objects wider than the hand spans its subclass
+    :class:`TooWideError`.
     """
     start = time.perf_counter()
     preshape = parse_task(task)
@@ -292,11 +293,12 @@ def _retry_set(
 
     Most often a corner of the wrist error box lifts a digit over a small face or shifts it
     beside one. With ``heights`` the other heights of the feasible range are tried, nearest
-    first; without, the middle of the range (step 4 without the wrist's vertical error,
-    when that moved it) and, at the height step 4 takes there, other abductions of the
-    fingers (unless the options hold it). The grasp found records why the first was
-    rejected. A retried grasp's expanded preshape must also clear the ground by
-    ``ground_clearance`` more than the box's half-height.
+    first; without, step 4 as the paper has it, without the wrist's vertical error (the
+    first try again when that error did not move the height), and, at the height step 4
+    takes there, other abductions of the fingers (unless the options hold it). The grasp
+    found records why the first was rejected. A grasp at another height or abduction must
+    also clear the ground by ``ground_clearance`` more than the box's half-height; one of
+    the paper's own step 4 is taken as the paper would.
     """
     if math.isnan(height):
         return first
@@ -525,6 +527,7 @@ def prepare(
     :class:`PlanningError`.
     """
     start = time.perf_counter()
+    voxel = (options or PlanOptions()).voxel
     kind: str
     data: ScanSet | PointCloud
     if isinstance(source, ScanSet):
@@ -558,7 +561,7 @@ def prepare(
         name, label = data.source or str(source), data.source or kind
         pose, n_views = data.T_world_object, len(data.views)
         # The collision checks keep one point per voxel: fuse (and fit normals to) only those.
-        cloud = fuse(data, min_height=TABLE_HEIGHT, voxel=(options or PlanOptions()).voxel)
+        cloud = fuse(data, min_height=TABLE_HEIGHT, voxel=voxel)
         n_points = sum(
             int(np.count_nonzero(view.points_world()[..., 2] > TABLE_HEIGHT)) for view in data.views
         )
@@ -573,6 +576,8 @@ def prepare(
         ),
         sensing=sensed - start,
         segmentation=segmented - sensed,
+        seconds=time.perf_counter() - start,
+        voxel=voxel,
     )
 
 
@@ -586,7 +591,8 @@ def plan(
     segment_options: SegmentOptions | None = None,
 ) -> Plan:
     """Plan grasps from ``source``: anything :func:`prepare` takes, an input it prepared
-    (planned as it is: ``segment_options`` do not apply), or a list of features.
+    (planned as it is: ``segment_options`` do not apply, and ``options.voxel`` must be the
+    one it was prepared with), or a list of features.
 
     The graspable features are planned with :func:`plan_features`, the rest of the points
     above the table serving as obstacles. Timings are recorded per stage (those of a prepared
@@ -595,9 +601,15 @@ def plan(
     start = time.perf_counter()
     preshape = parse_task(task)
     if isinstance(source, Prepared):
-        prepared, before = source, source.sensing + source.segmentation
+        voxel = (options or PlanOptions()).voxel
+        if voxel != source.voxel:
+            raise PlanningError(
+                f"options.voxel {voxel * 1e3:g} mm: the input was prepared with a "
+                f"{source.voxel * 1e3:g} mm voxel; prepare it with these options"
+            )
+        ready, before = source, source.seconds
     elif isinstance(source, str | Path | ScanSet | PointCloud):
-        prepared, before = prepare(source, options=options, segment_options=segment_options), 0.0
+        ready, before = prepare(source, options=options, segment_options=segment_options), 0.0
     elif isinstance(source, list | tuple):
         return plan_features(
             source, hand=hand, task=preshape, wrist_error=wrist_error, options=options
@@ -605,20 +617,20 @@ def plan(
     else:
         raise _bad_source(source, more=", a prepared input or a list of features")
     result = plan_features(
-        prepared.features,
+        ready.features,
         hand=hand,
         task=preshape,
         wrist_error=wrist_error,
         options=options,
-        obstacles=prepared.obstacles,
-        obstacle_normals=prepared.obstacle_normals,
-        plan_input=prepared.plan_input,
+        obstacles=ready.obstacles,
+        obstacle_normals=ready.obstacle_normals,
+        plan_input=ready.plan_input,
     )
     return replace(
         result,
         timings={
-            "sensing": prepared.sensing,
-            "segmentation": prepared.segmentation,
+            "sensing": ready.sensing,
+            "segmentation": ready.segmentation,
             "planning": result.timings["planning"],
             "total": before + time.perf_counter() - start,
         },

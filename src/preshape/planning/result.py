@@ -124,8 +124,9 @@ class PlanInput:
 class Prepared:
     """An input made ready for planning (:func:`preshape.planning.prepare`): its graspable
     ``features``, the fused points above the table ``obstacles`` (M, 3) m with their outward
-    ``obstacle_normals`` (M, 3), what was planned on (``plan_input``) and the seconds its
-    ``sensing`` and ``segmentation`` took. Planning it for several tasks or options
+    ``obstacle_normals`` (M, 3), what was planned on (``plan_input``), the seconds its
+    ``sensing`` and ``segmentation`` took and all of preparing it took (``seconds``, fusion
+    included), and the fusion's ``voxel`` (m). Planning it for several tasks or options
     (:func:`preshape.planning.plan`) scans, segments and fuses once."""
 
     features: tuple[FeatureLike, ...]
@@ -134,6 +135,8 @@ class Prepared:
     plan_input: PlanInput
     sensing: float
     segmentation: float
+    seconds: float
+    voxel: float
 
 
 @dataclass(frozen=True, eq=False)

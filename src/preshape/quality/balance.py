@@ -13,7 +13,7 @@ is one. All of it is a few array operations, and the forces are checked before u
 
 from __future__ import annotations
 
-from functools import cache
+from functools import lru_cache
 from itertools import combinations
 
 import numpy as np
@@ -24,7 +24,7 @@ from preshape.quality.contacts import FloatArray, det3
 RAY_TOL = 1e-12
 
 
-@cache
+@lru_cache(maxsize=8)
 def _subsets(count: int) -> tuple[np.ndarray, np.ndarray]:
     """The 4-subsets (S, 4) of ``2 · count`` edges, and for each position the other three
     (4, 3); read-only."""

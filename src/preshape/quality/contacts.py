@@ -10,7 +10,7 @@ planar grasp; dividing torques by a characteristic length makes every component 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -228,7 +228,7 @@ def _first_tangents(points: FloatArray, normals: FloatArray) -> FloatArray:
     return tangents
 
 
-@cache
+@lru_cache(maxsize=8)
 def _edge_ring(edges: int) -> FloatArray:
     """``(cos θ_k, sin θ_k)`` (K, 2) of the cone edges at ``θ_k = 2πk / K``; read-only."""
     angles = 2.0 * np.pi * np.arange(edges) / edges

@@ -71,6 +71,11 @@ TWIST_BOUND = 1e3
 DUAL_RESIDUAL = 1e-9
 
 
+#: Most contacts whose planar minimum is certified by wedge forces without a linear program:
+#: the certificate enumerates the 4-subsets of the 2N wedge edges, O(N⁴).
+WEDGE_CONTACTS = 6
+
+
 @dataclass(frozen=True)
 class MinFriction:
     """The minimum friction coefficient of a grasp; falsy when no μ gives equilibrium.
@@ -164,7 +169,8 @@ def min_friction(
         certified = None
         if use_plane:
             lower = critical_friction(wrenches.normal, wrenches.tangent[:, 0])[0]
-            certified = _wedge_forces(wrenches, mu=lower + tol * max(1.0, lower))
+            if p.shape[0] <= WEDGE_CONTACTS:
+                certified = _wedge_forces(wrenches, mu=lower + tol * max(1.0, lower))
         else:
             start = _flat_forces_bound(p, wrenches.inward)
             if p.shape[0] == 3:

@@ -32,7 +32,7 @@ does at once for two contacts pushing the same way, whose facets nearly always t
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
+from functools import lru_cache
 from itertools import combinations, permutations
 
 import numpy as np
@@ -47,6 +47,11 @@ STRUCTURE_TOL = 1e-9
 CONDITION_TOL = 1e-9
 #: Pushes closer than this to parallel (1 − cosine) skip the enumeration.
 PARALLEL_TOL = 1e-12
+
+
+#: Most cone edges taken by the structured enumeration, whose m³ + 6m² + 3 candidates and
+#: their tables grow fast; finer cones go to qhull.
+MAX_CONE_EDGES = 16
 
 
 @dataclass(frozen=True)
@@ -123,7 +128,7 @@ def _sub_faces(m: int, code: int) -> list[int]:
     return [1 + m + v for v in range(m)]
 
 
-@cache
+@lru_cache(maxsize=4)
 def _tables(m: int) -> _Tables:
     """The candidate tables for m-gons (computed once per m, read-only)."""
     polygon = 1 + 2 * m
@@ -243,7 +248,7 @@ def three_contact_hull(generators: FloatArray) -> HullMeasures | None:
         contact's unit push.
     """
     count, m, dim = generators.shape
-    if count != 3 or dim != 6 or m < 3:
+    if count != 3 or dim != 6 or not 3 <= m <= MAX_CONE_EDGES:
         return None
     tables = _tables(m)
     ring = tables.ring

@@ -17,7 +17,7 @@ above it.
 
 from __future__ import annotations
 
-from functools import cache
+from functools import lru_cache
 from itertools import combinations
 
 import numpy as np
@@ -67,7 +67,7 @@ def critical_friction(
     return float(mus[best]), rays[best]
 
 
-@cache
+@lru_cache(maxsize=8)
 def _pairs_and_triples(count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For ``count`` contacts (read-only): each contact's ray with each plane of another
     contact as ``(contact (P,), plane (P,))``, and the triples of planes (M, 3) of three

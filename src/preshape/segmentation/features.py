@@ -2,10 +2,11 @@
 
 A merged group of patches is refitted as one surface (the lowest-order model within the RMS
 limit, so that the final kind is the classification: plane, sphere, cylinder, else general
-quadric). Its graspable part is the opening of each view's region by a fingertip-sized disk,
-measured in 3-D on the surface: the points at least a fingertip radius from the region's
-boundary (erosion), and every point within a fingertip radius of those (dilation). Regions too
-small or too fragmented for the fingertip have no such points and are not graspable.
+quadric). Its graspable part is the opening of each view's region by the disk of a soft
+fingertip's contact patch (a fraction of the tip's radius), measured in 3-D on the surface: the
+points at least that radius from the region's boundary (erosion), and every point within it of
+those (dilation). Regions too small or too fragmented for it have no such points and are not
+graspable.
 """
 
 from __future__ import annotations
