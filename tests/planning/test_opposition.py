@@ -9,7 +9,13 @@ from hypothesis import strategies as st
 from numpy.typing import NDArray
 
 from preshape.planning import GraspingSet, candidate_sets
-from preshape.planning.sets import AZIMUTH_BINS, azimuth_counts, cut_counts, opposed_counts
+from preshape.planning.sets import (
+    AZIMUTH_BINS,
+    PreparedFeature,
+    azimuth_counts,
+    cut_counts,
+    opposed_counts,
+)
 
 FloatArray = NDArray[np.float64]
 ANGLE = math.radians(60.0)
@@ -36,8 +42,14 @@ def _directions(azimuths_deg: list[float], tilt_deg: float = 0.0) -> FloatArray:
     )
 
 
+def _bare(normals: FloatArray, points: FloatArray | None = None) -> PreparedFeature:
+    return PreparedFeature(
+        Patch(0, "points", np.zeros(normals.shape) if points is None else points, normals)
+    )
+
+
 def _one(azimuth: float, count: int = 3) -> NDArray[np.int64]:
-    return azimuth_counts(_directions([azimuth] * count), max_tilt=TILT)
+    return azimuth_counts(_bare(_directions([azimuth] * count)), max_tilt=TILT)
 
 
 @settings(deadline=None, derandomize=True, max_examples=40)
@@ -55,11 +67,11 @@ def test_two_directions_oppose_when_one_is_within_the_angle_of_the_others_revers
 
 
 def test_counts_keep_only_normals_near_the_horizontal_plane_and_enough_of_them() -> None:
-    flat = azimuth_counts(_directions([0.0, 0.0, 90.0]), max_tilt=TILT)
+    flat = azimuth_counts(_bare(_directions([0.0, 0.0, 90.0])), max_tilt=TILT)
     assert flat.sum() == 3
     assert flat[0] == 2
     assert flat[AZIMUTH_BINS // 4] == 1
-    steep = azimuth_counts(_directions([0.0, 0.0], tilt_deg=70.0), max_tilt=TILT)
+    steep = azimuth_counts(_bare(_directions([0.0, 0.0], tilt_deg=70.0)), max_tilt=TILT)
     assert steep.sum() == 0
     # Two normals are too few to count (three make a cut curve), three count.
     assert not opposed_counts(_one(0.0, 2), _one(180.0), angle=ANGLE)
@@ -72,7 +84,10 @@ def test_cut_counts_take_the_points_within_the_slab_of_each_height() -> None:
     normals = _directions([0.0, 180.0, 0.0, 0.0])
     normals[3] = [0.0, 0.0, 1.0]  # vertical: never on a cut
     counts = cut_counts(
-        points, normals, np.array([0.010, 0.020, 0.030]), slab=1.5e-3, max_tilt=TILT
+        _bare(normals, points.astype(float)),
+        np.array([0.010, 0.020, 0.030]),
+        slab=1.5e-3,
+        max_tilt=TILT,
     )
     assert counts.shape == (3, AZIMUTH_BINS)
     assert counts[0].sum() == 2

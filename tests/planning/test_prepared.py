@@ -20,8 +20,6 @@ from preshape.planning.sets import (
     PreparedFeature,
     azimuth_counts,
     cut_counts,
-    feature_azimuth_counts,
-    feature_cut_counts,
     prepared,
 )
 from preshape.sensing.scenes import scene_object
@@ -67,15 +65,17 @@ def test_prepared_arrays_are_the_direct_formulas(seed: int, n: int) -> None:
     tilts = np.abs(np.arcsin(normals[:, 2]))
     np.testing.assert_allclose(total[-1], tilts.sum(), rtol=1e-12)
     np.testing.assert_allclose(np.diff(total), tilts[np.argsort(points[:, 2])], atol=1e-12)
-    # Histograms through the prepared arrays equal those of the bare arrays.
+    # The histograms through the prepared arrays equal those counted point by point.
+    steep = np.arccos(np.abs(normals[:, 2])) >= 0.5 * math.pi - 0.8
     heights = np.array([0.01, 0.025, 0.04])
-    assert np.array_equal(
-        feature_cut_counts(feature, heights, slab=2e-3, max_tilt=0.8),
-        cut_counts(points, normals, heights, slab=2e-3, max_tilt=0.8),
-    )
-    counts = azimuth_counts(normals, max_tilt=0.8)
-    assert np.array_equal(feature_azimuth_counts(feature, max_tilt=0.8), counts)
-    assert counts.sum() == np.count_nonzero(np.arccos(np.abs(normals[:, 2])) >= 0.5 * math.pi - 0.8)
+    expected = np.zeros((len(heights), AZIMUTH_BINS), dtype=np.int64)
+    for row, h in enumerate(heights):
+        for i in np.flatnonzero(steep & (np.abs(points[:, 2] - h) <= 2e-3)):
+            expected[row, bins[i]] += 1
+    assert np.array_equal(cut_counts(feature, heights, slab=2e-3, max_tilt=0.8), expected)
+    counts = azimuth_counts(feature, max_tilt=0.8)
+    assert np.array_equal(counts, np.bincount(bins[steep], minlength=AZIMUTH_BINS))
+    assert counts.sum() == np.count_nonzero(steep)
 
 
 def test_a_prepared_feature_reads_its_feature_and_is_prepared_once() -> None:

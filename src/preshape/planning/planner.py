@@ -62,7 +62,7 @@ from preshape.planning.sets import (
     PreparedFeature,
     candidate_sets,
     check_features,
-    feature_cut_counts,
+    cut_counts,
     opposed_counts,
     prepared,
 )
@@ -265,7 +265,7 @@ def opposed_heights(
     grid = grid[np.abs(grid - first) >= options.height_step]
 
     def cut(fid: int) -> NDArray[np.int64]:
-        return feature_cut_counts(
+        return cut_counts(
             prepared(features[fid]), grid, slab=options.slab, max_tilt=options.max_tilt
         )
 

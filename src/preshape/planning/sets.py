@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from typing import Protocol
 
@@ -129,18 +129,6 @@ class PreparedFeature:
         return z[order], np.concatenate([[0.0], np.cumsum(tilt[order])])
 
 
-@dataclass(frozen=True, eq=False)
-class _Surface:
-    """Bare points and normals as a feature (id 0, kind ``"points"``)."""
-
-    points: FloatArray
-    normals: FloatArray
-    id: int = 0
-    kind: str = "points"
-    params: Mapping[str, FloatArray | float] = field(default_factory=dict)
-    area: float = 0.0
-
-
 def prepared(feature: FeatureLike) -> PreparedFeature:
     """``feature`` as a :class:`PreparedFeature` (itself when it is one)."""
     return feature if isinstance(feature, PreparedFeature) else PreparedFeature(feature)
@@ -207,38 +195,23 @@ def horizontal_normal(feature: FeatureLike) -> tuple[FloatArray, float]:
     return direction, tilt
 
 
-def azimuth_counts(normals: FloatArray, *, max_tilt: float) -> NDArray[np.int64]:
-    """(B,) int, how many of ``normals`` (N, 3) unit vectors lie within ``max_tilt`` (rad) of
-    the horizontal plane, per azimuth bin of :data:`AZIMUTH_BINS` (bin k starts at
-    2πk / B)."""
-    feature = PreparedFeature(_Surface(np.zeros((len(normals), 3)), normals))
-    return feature_azimuth_counts(feature, max_tilt=max_tilt)
-
-
-def feature_azimuth_counts(feature: PreparedFeature, *, max_tilt: float) -> NDArray[np.int64]:
-    """:func:`azimuth_counts` of a feature's normals."""
+def azimuth_counts(feature: PreparedFeature, *, max_tilt: float) -> NDArray[np.int64]:
+    """(B,) int, how many of the feature's unit normals lie within ``max_tilt`` (rad) of the
+    horizontal plane, per azimuth bin of :data:`AZIMUTH_BINS` (bin k starts at 2πk / B)."""
     bins = feature.azimuth_bins[feature.tilt <= max_tilt]
     counts: NDArray[np.int64] = np.bincount(bins, minlength=AZIMUTH_BINS).astype(np.int64)
     return counts
 
 
 def cut_counts(
-    points: FloatArray, normals: FloatArray, heights: FloatArray, *, slab: float, max_tilt: float
-) -> NDArray[np.int64]:
-    """(H, B) int, per height the azimuth histogram of the normals of the cut curve there.
-
-    ``points`` (N, 3) m with unit ``normals`` (N, 3); ``heights`` (H,) m. A point is on the
-    cut at height h when it lies within ``slab`` (m) of it and its normal within
-    ``max_tilt`` (rad) of the horizontal plane, as the fitting's cut curves take them.
-    """
-    feature = PreparedFeature(_Surface(np.asarray(points, dtype=float), normals))
-    return feature_cut_counts(feature, heights, slab=slab, max_tilt=max_tilt)
-
-
-def feature_cut_counts(
     feature: PreparedFeature, heights: FloatArray, *, slab: float, max_tilt: float
 ) -> NDArray[np.int64]:
-    """:func:`cut_counts` of a feature's points and normals."""
+    """(H, B) int, per height of ``heights`` (H,) m the azimuth histogram of the normals of
+    the feature's cut curve there.
+
+    A point is on the cut at height h when it lies within ``slab`` (m) of it and its normal
+    within ``max_tilt`` (rad) of the horizontal plane, as the fitting's cut curves take them.
+    """
     bins = feature.azimuth_bins
     z = feature.points[:, 2]
     steep = feature.tilt <= max_tilt
@@ -281,9 +254,7 @@ def candidate_sets(
     check_features(features)
     info = {int(f.id): horizontal_normal(f) for f in features}
     centroid = {int(f.id): np.asarray(f.points, dtype=float).mean(axis=0) for f in features}
-    counts = {
-        int(f.id): feature_azimuth_counts(prepared(f), max_tilt=opts.max_tilt) for f in features
-    }
+    counts = {int(f.id): azimuth_counts(prepared(f), max_tilt=opts.max_tilt) for f in features}
     usable = [fid for fid, c in counts.items() if np.any(c >= MIN_BIN_POINTS)]
     curved = [int(f.id) for f in features if f.kind in CURVED_KINDS]
 
