@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from preshape.errors import PlanningError, TooWideError
 from preshape.hand import (
+    BUILTIN_HANDS,
     Hand,
     Preshape,
     Strategy,
@@ -109,7 +110,15 @@ def parse_wrist_error(value: object) -> tuple[float, float, float]:
 
 
 def _hand(hand: Hand | str | Path) -> Hand:
-    return hand if isinstance(hand, Hand) else load_hand(hand)
+    if isinstance(hand, Hand):
+        return hand
+    return _builtin_hand(hand) if hand in BUILTIN_HANDS else load_hand(hand)
+
+
+# A built-in hand's file ships with the package and its Hand is read-only: read it once.
+@functools.lru_cache(maxsize=len(BUILTIN_HANDS))
+def _builtin_hand(name: str) -> Hand:
+    return load_hand(name)
 
 
 def _narrowest_width(points: FloatArray) -> float:
@@ -128,6 +137,7 @@ def _narrowest_width(points: FloatArray) -> float:
     return float(np.min(extent.max(axis=0) - extent.min(axis=0)))
 
 
+@functools.lru_cache(maxsize=8)
 def hand_span(hand: Hand) -> float:
     """The widest object (m) the hand's preshapes can open around: the largest distance
     between the thumb's and the fingers' tip surfaces at zero abduction."""

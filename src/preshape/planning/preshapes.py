@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -112,7 +113,12 @@ def feasible(hand: Hand, q: FloatArray) -> NDArray[np.bool_]:
 def preshape_table(hand: Hand, task: Preshape | str, *, grid: int = 161) -> PreshapeTable:
     """Tabulate the ``task`` preshape of ``hand`` on ``grid`` samples per free joint; the
     table's arrays are read-only."""
-    preshape = Preshape.parse(task)
+    return _table(hand, Preshape.parse(task), grid)
+
+
+# A plan asks for the same few tables every time; they are read-only, so one serves all.
+@lru_cache(maxsize=8)
+def _table(hand: Hand, preshape: Preshape, grid: int) -> PreshapeTable:
     free = list(hand.free_joints)
     count = grid if len(free) > 1 else grid * 25
     axes = [np.linspace(hand.lower[i], hand.upper[i], count) for i in free]
