@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -71,9 +72,26 @@ def check_abduction(hand: Hand, abduction: object) -> float:
 def digit_frames(hand: Hand, abduction: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Bases and outward directions of the digits turned by ``abduction`` (...) radians.
 
-    Returns ``bases, directions`` : (..., n_digits, 3) float (metres; unit vectors).
+    Returns ``bases, directions`` : (..., n_digits, 3) float (metres; unit vectors), read-only
+    for one abduction.
     """
-    delta = np.asarray(abduction, dtype=float)[..., None]
+    delta = np.asarray(abduction, dtype=float)
+    if delta.ndim == 0:
+        return _frames_at(hand, float(delta))
+    return _frames(hand, delta)
+
+
+# A plan asks for the frames of a few abductions many times over.
+@lru_cache(maxsize=64)
+def _frames_at(hand: Hand, abduction: float) -> tuple[FloatArray, FloatArray]:
+    bases, u = _frames(hand, np.asarray(abduction))
+    bases.setflags(write=False)
+    u.setflags(write=False)
+    return bases, u
+
+
+def _frames(hand: Hand, abduction: FloatArray) -> tuple[FloatArray, FloatArray]:
+    delta = abduction[..., None]
     signs = hand.abduction_signs  # each +1, -1 or 0, so cos(s δ) and sin(s δ) follow from δ's
     cos = np.where(signs != 0.0, np.cos(delta), 1.0)[..., None]  # (..., D, 1)
     sin = (signs * np.sin(delta))[..., None]

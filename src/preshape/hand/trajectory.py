@@ -191,7 +191,7 @@ def trajectory(
         room = np.where(
             rates > 0, (upper - q0) / rates, np.where(rates < 0, (lower - q0) / rates, np.inf)
         )
-    travel = np.clip(np.min(room, axis=-1), 0.0, None)
+    travel = np.min(room, axis=-1).clip(0.0, None)
     q0.setflags(write=False)
     travel.setflags(write=False)
     rates.setflags(write=False)

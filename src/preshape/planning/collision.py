@@ -178,42 +178,31 @@ def _slabs(
     points = obstacles.points[near_hand]
     index = np.flatnonzero(near_hand)
     widest = np.maximum(hand.link_radii.max(axis=1), hand.tip_radii)
-    D = len(bases)
-    along = np.concatenate([v, u]).T  # (3, 2 D): off-plane and along-digit directions
     if len(poses) > 1 and np.all(R[:1] == R):
-        # Poses apart by a shift only (the wrist error box): a point's palm coordinates at
-        # each pose are those at the first, less the shift in the palm frame, so the points
-        # are placed in the digits' planes once. A point can be in a digit's slab at some
-        # pose only if it is within the slab grown by the largest shift across it at the
-        # first pose: keep those points alone for the test at every pose.
-        shift = (t - t[0]) @ R[0]  # (P, 3), palm frame
-        across = np.abs(shift @ v.T).max(axis=0)  # (D,)
-        palm_first = (points - t[0]) @ R[0]  # (N, 3)
-        planes_first = palm_first @ along  # (N, 2 D)
-        maybe = np.abs(planes_first[:, :D] - np.sum(bases * v, axis=1)) < (
-            widest + reach + across + 1e-9
-        )
+        # Poses apart by a shift only (the wrist error box): a point can be in a digit's slab
+        # at some pose only if it is within the slab grown by the largest shift across it at
+        # the first pose. Keep those points alone for the test at every pose.
+        across = np.abs((t - t[0]) @ R[0] @ v.T).max(axis=0)  # (D,)
+        off_first = ((points - t[0]) @ R[0]) @ v.T - np.sum(bases * v, axis=1)  # (N, D)
+        maybe = np.abs(off_first) < widest + reach + across + 1e-9
         keep = maybe[:, 0]
-        for digit in range(1, D):
+        for digit in range(1, len(bases)):
             keep = keep | maybe[:, digit]
-        index = index[keep]
-        planes = planes_first[keep][None] - (shift @ along)[:, None]  # (P, N, 2 D)
-        height = palm_first[keep, 2][None] - shift[:, 2, None]  # (P, N)
-    else:
-        palm = np.matmul(points[None] - t[:, None], R)  # (P, N, 3), palm frame
-        # In each digit's plane: off-plane ``off``, along the digit ``a`` (both in-plane
-        # coordinates of every point at once, as one product), along the normal ``h``.
-        planes = np.matmul(palm, along)  # (P, N, 2 D)
-        height = palm[..., 2]
-    # The off-plane test first, as it leaves few points to place in the plane.
+        points, index = points[keep], index[keep]
+    palm = np.matmul(points[None] - t[:, None], R)  # (P, N, 3), palm frame
+    # In each digit's plane: off-plane ``off``, along the digit ``a``, along the normal ``h``
+    # (both in-plane coordinates of every point at once, as one product); the off-plane test
+    # first, as it leaves few points to place in the plane.
+    D = len(bases)
+    planes = np.matmul(palm, np.concatenate([v, u]).T)  # (P, N, 2 D)
     off_all = planes[..., :D] - np.sum(bases * v, axis=1)  # (P, N, D)
     flat = np.flatnonzero(np.abs(off_all) < widest + reach)
     d = flat % D
     pn = flat // D
     o = off_all.reshape(-1)[flat]
     a = planes.reshape(-1, 2 * D)[pn, D + d] - np.sum(bases * u, axis=1)[d]
-    h = height.reshape(-1)[pn] - bases[d, 2]
-    p, n = np.divmod(pn, len(index))
+    h = palm.reshape(-1, 3)[pn, 2] - bases[d, 2]
+    p, n = np.divmod(pn, len(points))
     # Only points the digit can reach: within its length (plus radius) of its base.
     length = (hand.link_lengths.sum(axis=1) + widest + reach)[d]
     near = o**2 + a**2 + h**2 <= length**2
@@ -286,7 +275,7 @@ def _gaps(
     pa = a[..., None] - start_a
     ph = h[..., None] - start_h
     length2 = np.maximum(axis_a * axis_a + axis_h * axis_h, 1e-18)
-    s = np.clip((pa * axis_a + ph * axis_h) / length2, 0.0, 1.0)
+    s = ((pa * axis_a + ph * axis_h) / length2).clip(0.0, 1.0)
     da, dh = pa - s * axis_a, ph - s * axis_h
     d2 = np.concatenate(
         [da * da + dh * dh, ((a - tip[..., 0]) ** 2 + (h - tip[..., 1]) ** 2)[..., None]],
@@ -704,7 +693,7 @@ def palm_gap(hand: Hand, abduction: float, pose: ArrayLike, obstacles: Obstacles
         if float((centre - a) @ outward) > 0:
             outward = -outward
         inside &= (xy - a) @ outward <= 0.0
-        s = np.clip((xy - a) @ edge / max(float(edge @ edge), 1e-18), 0.0, 1.0)
+        s = ((xy - a) @ edge / max(float(edge @ edge), 1e-18)).clip(0.0, 1.0)
         nearest = np.minimum(nearest, np.linalg.norm(xy - (a + s[:, None] * edge), axis=1))
     over = inside | (nearest <= float(hand.link_radii.max()))
     if not over.any():
@@ -748,7 +737,7 @@ def _surface_gaps(hand: Hand, world: FloatArray, digit: int, p: FloatArray) -> F
     points are ``world`` (J + 1, 3): ``(N,)``."""
     start, axis = world[:-1], world[1:] - world[:-1]
     rel = p[:, None, :] - start[None]
-    s = np.clip(np.einsum("njk,jk->nj", rel, axis) / np.einsum("jk,jk->j", axis, axis), 0.0, 1.0)
+    s = (np.einsum("njk,jk->nj", rel, axis) / np.einsum("jk,jk->j", axis, axis)).clip(0.0, 1.0)
     link = _length(rel - s[..., None] * axis) - hand.link_radii[digit]
     tip = _length(p - world[-1]) - hand.digits[digit].tip_radius
     gap: FloatArray = np.minimum(_least(link), tip)

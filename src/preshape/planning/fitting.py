@@ -380,7 +380,7 @@ def _search(
         t[..., slot] = np.take_along_axis(along, best[..., None], axis=-1)[..., 0]
         index[..., slot] = best
         cos = -np.einsum("caspi,cai->casp", cut.normals[best][..., None, :], w)[..., 0]
-        angle2 += np.arccos(np.clip(cos, -1.0, 1.0)) ** 2
+        angle2 += np.arccos(cos.clip(-1.0, 1.0)) ** 2
     r = np.maximum(-t.min(axis=-1), table.minimum)
     d = t + r[..., None]
     ok = np.all(np.isfinite(t), axis=-1) & (r <= table.maximum)
@@ -518,7 +518,7 @@ def _fit_at(
     for slot, digit in ((1, hand.finger_indices[0]), (2, hand.finger_indices[1])):
         w = -(u[digit, 0] * x2 + u[digit, 1] * y2)
         cosines.append(float(-cuts[slot].normals[index[slot]] @ w))
-    angles = np.arccos(np.clip(np.array(cosines), -1.0, 1.0))
+    angles = np.arccos(np.array(cosines).clip(-1.0, 1.0))
     return Fit(
         True,
         "",

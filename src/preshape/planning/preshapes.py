@@ -169,7 +169,7 @@ def _newton(
             break
         jac = (values[..., 1:] - f[..., None]) / step * moving[:, None, :]
         move = np.einsum("bnr,br->bn", np.linalg.pinv(jac), f)
-        x = np.where(active[:, None], np.clip(x - move, lower, upper), x)
+        x = np.where(active[:, None], (x - move).clip(lower, upper), x)
     q = joints_from_free(hand, x)
     ok = feasible(hand, q) & (np.abs(radial_offset(hand, q) - target) <= 1e-6)
     return x, ok
