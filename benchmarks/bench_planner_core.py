@@ -3,8 +3,10 @@ features), and the whole way from the two simulated views to ranked grasps; then
 of planning all sets grows with the number of features, on random convex polyhedra of more
 and more faces (fixed seeds).
 
-Each line gives the median wall time and, beside it, the median CPU time of the process
-(``time.process_time``), which other work on a shared machine does not inflate.
+The two-view lines are preceded by the time of ``prepare()`` alone (fusion and
+segmentation), with the views' sizes in pixels. Each line gives the median wall time and,
+beside it, the median CPU time of the process (``time.process_time``), which other work on a
+shared machine does not inflate.
 
 Run as ``python3 benchmarks/bench_planner_core.py`` (single core: set OMP_NUM_THREADS=1).
 """
@@ -13,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-from preshape.planning import FeatureLike, candidate_sets, plan, plan_features
+from preshape.planning import FeatureLike, candidate_sets, plan, plan_features, prepare
 from preshape.segmentation import segment
 from preshape.sensing.fusion import fuse
 from preshape.sensing.objects import random_convex
@@ -71,6 +73,10 @@ def main() -> None:
                 f"plan_features {scene} {task} ({len(features)} features)",
                 _core(features, cloud, task),
             )
+        # The two-view path is prepare() (fuse and segment) then planning: its time grows
+        # with the views' pixels, given beside it.
+        pixels = " + ".join(f"{v.shape[0]}x{v.shape[1]}" for v in scans.views)
+        _both(f"prepare {scene}: two views ({pixels} px)", lambda scans=scans: prepare(scans))
         _both(
             f"plan {scene} lateral: two views to ranked grasps",
             lambda scans=scans: plan(scans, task="lateral"),
