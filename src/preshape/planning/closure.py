@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -54,6 +54,8 @@ class TrajectoryOutcome:
     own), ``actual_total`` their root sum of squares; ``expanded`` and ``grasp`` joints
     (n_digits, n_joints) radians; ``contacts``, ``normals`` (3, 3) and ``links`` (3,) per role
     at the planned pose; ``travel_left`` (3,) radians of driver travel left at contact.
+    ``pending``, for a trajectory rejected before it closed, measures its ``actual`` closure
+    when asked (:meth:`measured`): only another trajectory's note tells it.
     """
 
     kind: TrajectoryKind
@@ -69,6 +71,15 @@ class TrajectoryOutcome:
     normals: FloatArray | None
     links: tuple[int, ...]
     travel_left: FloatArray | None
+    pending: Callable[[], FloatArray] | None = None
+
+    def measured(self) -> TrajectoryOutcome:
+        """This outcome with its actual closure measured (itself when it was)."""
+        if self.pending is None:
+            return self
+        actual = self.pending()
+        total = float(np.sqrt(np.sum(actual**2))) if np.all(np.isfinite(actual)) else math.nan
+        return replace(self, actual=actual, actual_total=total, pending=None)
 
 
 def box_offsets(wrist_error: FloatArray) -> FloatArray:
@@ -187,10 +198,25 @@ def try_trajectory(
             obj[left], ground[left] = gaps(amount[left])
         return -1, obj, ground
 
-    def rejected(reason: str, actual: FloatArray = nan3) -> TrajectoryOutcome:
+    def rejected(
+        reason: str, actual: FloatArray = nan3, pending: Callable[[], FloatArray] | None = None
+    ) -> TrajectoryOutcome:
         total = float(np.sqrt(np.sum(actual**2))) if np.all(np.isfinite(actual)) else math.nan
         return TrajectoryOutcome(
-            kind, False, reason, math.nan, math.nan, actual, total, None, None, None, None, (), None
+            kind,
+            False,
+            reason,
+            math.nan,
+            math.nan,
+            actual,
+            total,
+            None,
+            None,
+            None,
+            None,
+            (),
+            None,
+            pending,
         )
 
     roles = hand.role_indices
@@ -215,12 +241,15 @@ def try_trajectory(
     amounts = np.linspace(0.0, open_max, _OPEN_SAMPLES)
     first, obj, ground = first_clear(amounts)
     if first < 0:
-        # Opened as far as the joints go, how far would it close, and what stops it opening?
+        # Opened as far as the joints go, how far would it close (asked only by the note of
+        # another, chosen trajectory), and what stops it opening?
         worst = int(np.nanargmax(np.minimum(obj - need, ground - options.ground_clearance)))
         widest = q0 - amounts[worst] * rates
-        reach, actual = close_at_plan(trajectory(hand, kind, widest, abduction=delta))
-        if np.any(np.isin(reach.feature[0], (NOTHING, GROUND))):
-            actual = nan3
+
+        def closure_when_widest() -> FloatArray:
+            reach, actual = close_at_plan(trajectory(hand, kind, widest, abduction=delta))
+            return nan3 if np.any(np.isin(reach.feature[0], (NOTHING, GROUND))) else actual
+
         j = int(np.flatnonzero(moving)[np.argmin(q0[0, moving] - hand.lower[moving])])
         return rejected(
             f"its {hand.joint_names[j]} joint is at {math.degrees(q0[0, j]):.0f} deg in the "
@@ -228,7 +257,7 @@ def try_trajectory(
             f"leaves at most {obj[worst] * 1e3:.1f} mm to the object and "
             f"{ground[worst] * 1e3:.1f} mm to the ground, where the wrist error needs "
             f"{need * 1e3:.1f} mm and the ground {options.ground_clearance * 1e3:.1f} mm",
-            actual,
+            pending=closure_when_widest,
         )
     opening, clearance = float(amounts[first]), float(obj[first])
     if first > 0:
@@ -306,6 +335,8 @@ def choose_trajectory(
     """The accepted outcome of least actual closure, and a note on each trajectory."""
     accepted = [o for o in outcomes.values() if o.accepted]
     chosen = min(accepted, key=lambda o: o.actual_total) if accepted else None
+    if chosen is not None:
+        outcomes = {kind: o.measured() for kind, o in outcomes.items()}
     notes: dict[TrajectoryKind, str] = {}
     for kind, o in outcomes.items():
         closure = (
