@@ -138,13 +138,14 @@ def try_trajectory(
     features: Mapping[int, FeatureLike],
     *,
     options: PlanOptions,
-    slabs: tuple[Slabs, Callable[[], Slabs]] | None = None,
+    slabs: tuple[Callable[[], Slabs], Callable[[], Slabs]] | None = None,
 ) -> TrajectoryOutcome:
     """Expand ``fit``'s preshape along ``kind`` and close it at the planned and erred poses.
 
-    ``slabs`` are :func:`point_slabs` of the planned pose and a function giving those of the
+    ``slabs`` are functions giving the :func:`point_slabs` of the planned pose and of the
     erred poses (:func:`error_poses`), shared by the trajectories tried on one fit: the
-    erred poses' are needed only by a trajectory that meets its features at the planned pose.
+    planned pose's are needed only by a trajectory that closes, the erred poses' only by one
+    that meets its features at the planned pose.
     """
     assert fit.joints is not None  # a feasible fit has its joints and pose
     assert fit.T_world_palm is not None
@@ -230,7 +231,7 @@ def try_trajectory(
             obstacles,
             samples=options.trajectory_samples,
             bisections=options.bisections,
-            slabs=None if slabs is None else slabs[0],
+            slabs=None if slabs is None else slabs[0](),
         )
         travel = path.arc_length(reach.lam[0])
         return reach, np.array([travel[roles[r]] for r in ROLES])

@@ -395,8 +395,9 @@ def _plan_at(
     assert fit.projected is not None
     box = np.array(error)
     T = fit.T_world_palm
+    # Made when first asked: a trajectory that cannot open clear of the object never closes.
     slabs = (
-        point_slabs(hand, fit.abduction, T, scene),
+        functools.cache(lambda: point_slabs(hand, fit.abduction, T, scene)),
         functools.cache(lambda: point_slabs(hand, fit.abduction, error_poses(T, box), scene)),
     )
     outcomes = {
