@@ -2,7 +2,6 @@
 another, chosen trajectory."""
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 
@@ -10,29 +9,25 @@ from preshape.hand import TrajectoryKind
 from preshape.planning.closure import TrajectoryOutcome, choose_trajectory
 
 
-def _outcome(
-    kind: TrajectoryKind,
-    accepted: bool,
-    actual: np.ndarray,
-    pending: Callable[[], np.ndarray] | None = None,
-) -> TrajectoryOutcome:
-    total = float(np.sqrt(np.sum(actual**2))) if np.all(np.isfinite(actual)) else math.nan
+def _accepted(kind: TrajectoryKind, actual: np.ndarray) -> TrajectoryOutcome:
     return TrajectoryOutcome(
-        kind,
-        accepted,
-        "" if accepted else "its proximal joint is near its limit",
-        0.0,
-        0.0,
-        actual,
-        total,
-        None,
-        None,
-        None,
-        None,
-        (),
-        None,
-        pending,
+        kind=kind,
+        accepted=True,
+        reason="",
+        opening=0.0,
+        clearance=0.0,
+        actual=actual,
+        actual_total=float(np.sqrt(np.sum(actual**2))),
+        expanded=None,
+        grasp=None,
+        contacts=None,
+        normals=None,
+        links=(),
+        travel_left=None,
     )
+
+
+REASON = "its proximal joint is near its limit"
 
 
 def test_the_closure_of_a_rejected_trajectory_is_measured_for_the_chosen_ones_note() -> None:
@@ -42,8 +37,8 @@ def test_the_closure_of_a_rejected_trajectory_is_measured_for_the_chosen_ones_no
         calls.append(1)
         return np.array([0.01, 0.01, 0.01])
 
-    chosen = _outcome(TrajectoryKind.DISTAL, True, np.array([0.03, 0.03, 0.03]))
-    waiting = _outcome(TrajectoryKind.PROXIMAL, False, np.full(3, np.nan), closure)
+    chosen = _accepted(TrajectoryKind.DISTAL, np.array([0.03, 0.03, 0.03]))
+    waiting = TrajectoryOutcome.rejection(TrajectoryKind.PROXIMAL, REASON, pending=closure)
     best, notes = choose_trajectory(
         {TrajectoryKind.PROXIMAL: waiting, TrajectoryKind.DISTAL: chosen}
     )
@@ -65,8 +60,9 @@ def test_no_closure_is_measured_when_no_trajectory_is_chosen() -> None:
         calls.append(1)
         return np.array([0.01, 0.01, 0.01])
 
-    waiting = _outcome(TrajectoryKind.PROXIMAL, False, np.full(3, np.nan), closure)
-    missed = _outcome(TrajectoryKind.DISTAL, False, np.full(3, np.nan))
+    waiting = TrajectoryOutcome.rejection(TrajectoryKind.PROXIMAL, REASON, pending=closure)
+    missed = TrajectoryOutcome.rejection(TrajectoryKind.DISTAL, "misses its feature")
+    assert math.isnan(missed.actual_total)
     best, notes = choose_trajectory(
         {TrajectoryKind.PROXIMAL: waiting, TrajectoryKind.DISTAL: missed}
     )

@@ -73,13 +73,46 @@ class TrajectoryOutcome:
     travel_left: FloatArray | None
     pending: Callable[[], FloatArray] | None = None
 
+    @classmethod
+    def rejection(
+        cls,
+        kind: TrajectoryKind,
+        reason: str,
+        *,
+        actual: FloatArray | None = None,
+        pending: Callable[[], FloatArray] | None = None,
+    ) -> TrajectoryOutcome:
+        """A rejected ``kind`` for ``reason``, with its ``actual`` closure (3,) m when known
+        (NaN otherwise) or the function that measures it."""
+        actual = np.full(3, np.nan) if actual is None else actual
+        return cls(
+            kind,
+            False,
+            reason,
+            math.nan,
+            math.nan,
+            actual,
+            _total(actual),
+            None,
+            None,
+            None,
+            None,
+            (),
+            None,
+            pending,
+        )
+
     def measured(self) -> TrajectoryOutcome:
         """This outcome with its actual closure measured (itself when it was)."""
         if self.pending is None:
             return self
         actual = self.pending()
-        total = float(np.sqrt(np.sum(actual**2))) if np.all(np.isfinite(actual)) else math.nan
-        return replace(self, actual=actual, actual_total=total, pending=None)
+        return replace(self, actual=actual, actual_total=_total(actual), pending=None)
+
+
+def _total(actual: FloatArray) -> float:
+    """Root sum of squares (m) of per-role closures ``actual`` (3,), NaN unless all known."""
+    return float(np.sqrt(np.sum(actual**2))) if np.all(np.isfinite(actual)) else math.nan
 
 
 def box_offsets(wrist_error: FloatArray) -> FloatArray:
@@ -202,23 +235,7 @@ def try_trajectory(
     def rejected(
         reason: str, actual: FloatArray = nan3, pending: Callable[[], FloatArray] | None = None
     ) -> TrajectoryOutcome:
-        total = float(np.sqrt(np.sum(actual**2))) if np.all(np.isfinite(actual)) else math.nan
-        return TrajectoryOutcome(
-            kind,
-            False,
-            reason,
-            math.nan,
-            math.nan,
-            actual,
-            total,
-            None,
-            None,
-            None,
-            None,
-            (),
-            None,
-            pending,
-        )
+        return TrajectoryOutcome.rejection(kind, reason, actual=actual, pending=pending)
 
     roles = hand.role_indices
 
