@@ -130,10 +130,12 @@ def test_a_post_stands_on_the_top_of_its_base(exact: Exact) -> None:
     features = exact(composite([base, post], name="box-with-post"))
     scene = obstacles_from(features, voxel=OPTIONS.voxel)
     side = next(f for f in features if f.kind == "cylinder")
-    assert support_height([side], scene, options=OPTIONS) == pytest.approx(0.02, abs=2e-4)
+    assert support_height([side], scene, options=OPTIONS, reach=0.018) == pytest.approx(
+        0.02, abs=2e-4
+    )
     # The base's sides stand on the ground.
     walls = [f for f in features if f.kind == "plane" and abs(f.normals[0, 2]) < 0.5]
-    assert support_height(walls[:1], scene, options=OPTIONS) == 0.0
+    assert support_height(walls[:1], scene, options=OPTIONS, reach=0.018) == 0.0
 
 
 @settings(deadline=None, derandomize=True, max_examples=6)

@@ -31,6 +31,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from preshape.hand import Hand, digit_frames, forward_kinematics
 from preshape.planning.collision import Obstacles, palm_gap
@@ -95,15 +96,23 @@ def height_range(
 
 
 def support_height(
-    features: list[FeatureLike], obstacles: Obstacles, *, options: PlanOptions
+    features: list[FeatureLike], obstacles: Obstacles, *, options: PlanOptions, reach: float
 ) -> float:
     """Height (m) of what the tips would land on below ``features``: the highest obstacle
     point under their lowest point whose outward normal faces up, tilted out of the
     horizontal by more than a contact's ``options.max_tilt`` (the top of a base a post
-    stands on), else the ground."""
+    stands on), and that lies within ``reach`` (m) of the features seen from above (the
+    band the tips sweep beside them), else the ground. Up-facing parts elsewhere on the
+    object (a handle's top beside a jaw) are not under the tips."""
     lowest = min(float(np.min(np.asarray(f.points)[:, 2])) for f in features)
     facing_up = obstacles.normals[:, 2] > math.sin(options.max_tilt)
-    below = facing_up & (obstacles.points[:, 2] < lowest)
+    below = np.flatnonzero(facing_up & (obstacles.points[:, 2] < lowest))
+    if len(below):
+        footprint = cKDTree(np.vstack([np.asarray(f.points)[:, :2] for f in features]))
+        near = np.isfinite(
+            footprint.query(obstacles.points[below, :2], distance_upper_bound=reach)[0]
+        )
+        below = below[near]
     return max(obstacles.ground_z, float(np.max(obstacles.points[below, 2], initial=-np.inf)))
 
 
@@ -241,7 +250,8 @@ def fit_preshape(
         low, high = max(low, within[0]), min(high, within[1])
     elif lift > 0:
         tip = float(hand.tip_radii.max())
-        support = support_height(members, obstacles, options=options)
+        # The tips sweep beside the features within their radius and the wrist's error.
+        support = support_height(members, obstacles, options=options, reach=tip + lift)
         above = support + tip + options.ground_clearance + lift
     floor, first = low, math.nan
     for _ in range(3):

@@ -51,6 +51,10 @@ class PlanOptions:
         friction: friction coefficient for the force-closure test and ε.
         deviation_scale: task deviation (rad, or rad² for MANIPULATION) that counts as much
             as a unit of the minimum friction coefficient in the ranking.
+        centre_scale: horizontal distance (m) of the contacts' centroid from the centroid of
+            the object's scanned points that counts as much as a unit of the minimum friction
+            coefficient in the ranking: the weight's torque about a grasp far from the centre
+            of mass turns the object out of the digits as it rises.
         trajectory: ``"proximal"`` or ``"distal"`` to try only that digit trajectory (an
             ablation of the choice between them); None tries both.
     """
@@ -78,6 +82,7 @@ class PlanOptions:
     contact_tolerance: float = 1e-3
     friction: float = 0.5
     deviation_scale: float = 0.5
+    centre_scale: float = 0.15
     trajectory: str | None = None
 
     def __post_init__(self) -> None:
@@ -110,6 +115,6 @@ class PlanOptions:
                 f"option trajectory_samples: expected a whole number of at least 4, got "
                 f"{self.trajectory_samples!r}"
             )
-        for name in ("slab", "height_step", "hit_width", "voxel", "position_range"):
+        for name in ("slab", "height_step", "hit_width", "voxel", "position_range", "centre_scale"):
             if getattr(self, name) <= 0:
                 raise PlanningError(f"option {name}: expected a positive length in metres")

@@ -468,9 +468,27 @@ def _plan_at(
         quality=quality,
         task_deviation=deviation,
         trajectories={k.value: note for k, note in notes.items()},
-        score=deviation / options.deviation_scale + min(mu, 1e6),
+        score=deviation / options.deviation_scale
+        + min(mu, 1e6)
+        + centre_offset(points, scene.points) / options.centre_scale,
     )
     return grasp, fit.height, fit.abduction
+
+
+def centre_offset(contacts: FloatArray, points: FloatArray) -> float:
+    """Horizontal distance (m) from the centroid of the ``points`` (N, 3) m seen of the
+    object to the grasp axis, the line through the thumb's contact ``contacts[0]`` and the
+    mean of the fingers' ``contacts[1:]`` (3, 3) m: the lever arm of the object's weight
+    about the axis the grasp turns on most easily (the thumb and the fingers hold it there
+    by the friction of their tips alone), the scanned points' centroid standing in for the
+    centre of mass."""
+    thumb = contacts[0, :2]
+    axis = np.mean(contacts[1:, :2], axis=0) - thumb
+    offset = np.mean(points[:, :2], axis=0) - thumb
+    length = float(np.hypot(axis[0], axis[1]))
+    if length == 0.0:
+        return float(np.hypot(offset[0], offset[1]))
+    return abs(float(axis[0] * offset[1] - axis[1] * offset[0])) / length
 
 
 def _ground_shortfall(

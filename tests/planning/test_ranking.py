@@ -1,0 +1,124 @@
+"""The ranking's lever-arm term and the step 4 support under the tips."""
+
+from collections.abc import Callable
+from functools import cache
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from preshape import Prepared, plan, prepare
+from preshape.planning import Plan, PlanOptions
+from preshape.planning.collision import obstacles_from
+from preshape.planning.fitting import support_height
+from preshape.planning.planner import centre_offset
+from preshape.sensing.objects import ProceduralObject, composite, cuboid, cylinder
+
+OPTIONS = PlanOptions()
+
+
+def _placed(part: ProceduralObject, *, x: float = 0.0, z: float = 0.0) -> ProceduralObject:
+    T = np.eye(4)
+    T[:3, 3] = (x, 0.0, z)
+    return part.transformed(T)
+
+
+def test_the_lever_arm_is_the_distance_from_the_centroid_to_the_grasp_axis() -> None:
+    # Thumb at the origin, fingers at x = 40 mm either side of the x axis: the axis is x.
+    contacts = np.array([[0.0, 0.0, 0.02], [0.04, 0.01, 0.02], [0.04, -0.01, 0.03]])
+    points = np.array([[0.01, 0.02, 0.0], [0.03, 0.04, 0.05]])  # centroid (0.02, 0.03)
+    assert centre_offset(contacts, points) == pytest.approx(0.03)
+    # A centroid on the axis, even beyond the contacts, costs nothing.
+    assert centre_offset(contacts, np.array([[0.09, 0.0, 0.04]])) == pytest.approx(0.0)
+
+
+@settings(deadline=None, derandomize=True, max_examples=25)
+@given(
+    angle=st.floats(0.0, 2 * np.pi),
+    shift=st.tuples(st.floats(-0.2, 0.2), st.floats(-0.2, 0.2), st.floats(-0.1, 0.1)),
+    seed=st.integers(0, 1000),
+)
+def test_the_lever_arm_ignores_the_frame_and_the_fingers_order(
+    angle: float, shift: tuple[float, float, float], seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    contacts = rng.uniform(-0.05, 0.05, (3, 3))
+    points = rng.uniform(-0.1, 0.1, (20, 3))
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    moved = centre_offset(contacts @ R.T + shift, points @ R.T + shift)
+    assert moved == pytest.approx(centre_offset(contacts, points), abs=1e-12)
+    assert centre_offset(contacts[[0, 2, 1]], points) == pytest.approx(
+        centre_offset(contacts, points), abs=1e-12
+    )
+    # The distance to the axis is at most the distance to the thumb's contact.
+    to_thumb = np.linalg.norm(points[:, :2].mean(axis=0) - contacts[0, :2])
+    assert centre_offset(contacts, points) <= to_thumb + 1e-12
+
+
+@cache
+def _prepared() -> Prepared:
+    return prepare("cuboid")
+
+
+@cache
+def _cuboid(scale: float) -> Plan:
+    return plan(_prepared(), task="precision", options=PlanOptions(centre_scale=scale))
+
+
+def _offsets(result: Plan) -> list[float]:
+    ready = _prepared()
+    cloud = obstacles_from(
+        ready.features,
+        extra_points=ready.obstacles,
+        extra_normals=ready.obstacle_normals,
+        voxel=OPTIONS.voxel,
+        adopt=OPTIONS.adopt,
+    ).points
+    return [centre_offset(np.array([c.point for c in g.contacts]), cloud) for g in result.grasps]
+
+
+def test_the_score_adds_the_lever_arm_per_centre_scale() -> None:
+    result = _cuboid(OPTIONS.centre_scale)
+    assert len(result.grasps) >= 2
+    for grasp, offset in zip(result.grasps, _offsets(result), strict=True):
+        base = grasp.task_deviation / OPTIONS.deviation_scale + grasp.quality.min_friction
+        assert grasp.score == pytest.approx(base + offset / OPTIONS.centre_scale, abs=1e-6)
+
+
+def test_a_dominant_lever_arm_orders_the_grasps_by_it_and_a_weak_one_keeps_the_papers() -> None:
+    # By friction and deviation alone the cuboid's PROXIMAL pinch, 2-3 mm off the centre,
+    # comes before the DISTAL ones across it.
+    assert _offsets(_cuboid(1e3)) != sorted(_offsets(_cuboid(1e3)))
+    near = _offsets(_cuboid(1e-5))
+    assert near == sorted(near)
+    far = _cuboid(1e3)
+    assert far.best is not None
+    assert far.best.strategy.name == _cuboid(OPTIONS.centre_scale).grasps[0].strategy.name
+
+
+def test_a_centre_scale_must_be_a_positive_length() -> None:
+    from preshape.errors import PlanningError
+
+    with pytest.raises(PlanningError, match="centre_scale"):
+        PlanOptions(centre_scale=0.0)
+
+
+def test_only_an_up_facing_part_beside_the_features_is_a_support(
+    exact: Callable[..., list[Any]],
+) -> None:
+    # A post on a thin stem, and 100 mm away a block whose top (18 mm) is under the post's
+    # lowest point (20 mm) but nowhere near the tips' way to it.
+    stem = cylinder(0.006, 0.021)
+    post = _placed(cylinder(0.012, 0.03), z=0.02)
+    block = _placed(cuboid((0.03, 0.03, 0.018)), x=0.1)
+    features = exact(composite([stem, post, block], name="post-and-block"))
+    scene = obstacles_from(features, voxel=OPTIONS.voxel)
+    side = next(f for f in features if f.kind == "cylinder" and np.min(f.points[:, 2]) > 0.015)
+    assert support_height([side], scene, options=OPTIONS, reach=0.018) == 0.0
+    # Reaching everywhere, the block's top counts, as it did before the tips' band.
+    assert support_height([side], scene, options=OPTIONS, reach=1.0) == pytest.approx(
+        0.018, abs=2e-4
+    )
