@@ -13,6 +13,7 @@ from preshape.errors import (
     SegmentationError,
     SensingError,
     SimError,
+    TooLowError,
     TooWideError,
 )
 from preshape.planning import Prepared, plan, prepare
@@ -29,6 +30,7 @@ __all__ = [
     "SegmentationError",
     "SensingError",
     "SimError",
+    "TooLowError",
     "TooWideError",
     "__version__",
     "plan",

@@ -35,5 +35,9 @@ class TooWideError(PlanningError):
     """The object is wider at its narrowest than the hand can span."""
 
 
+class TooLowError(PlanningError):
+    """The whole object lies below the lowest aperture plane the hand's tips can take."""
+
+
 class SimError(PreshapeError):
     """A plan, mesh or option given to the simulator is malformed."""

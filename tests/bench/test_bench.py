@@ -263,7 +263,7 @@ def test_folder_manifest_gives_mass_and_names(tmp_path: Path) -> None:
         folder_objects(tmp_path, names=("nothing",))
 
 
-def test_object_without_features_is_a_result_and_too_wide_is_skipped() -> None:
+def test_object_without_features_is_a_result_and_too_wide_or_low_is_skipped() -> None:
     tiny = trimesh.creation.box((0.006, 0.006, 0.006)).apply_translation((0, 0, 0.003))
     record = run_object(BenchObject("tiny", tiny), CONFIG)
     planned = [r for r in record["results"] if r["variant"] != "naive"]
@@ -274,3 +274,7 @@ def test_object_without_features_is_a_result_and_too_wide_is_skipped() -> None:
     skipped = run_object(BenchObject("wide", wide), CONFIG)
     assert "can span" in skipped["skipped"]
     assert skipped["results"] == []
+    flat = trimesh.creation.box((0.06, 0.04, 0.006)).apply_translation((0, 0, 0.003))
+    low = run_object(BenchObject("flat", flat), CONFIG)
+    assert "tips of hand 'paper' can take" in low["skipped"]
+    assert low["results"] == []

@@ -1,4 +1,5 @@
-"""The ranking's lever-arm term and the step 4 support under the tips."""
+"""The ranking's lever-arm term, step 4's support under the tips, and the lowest aperture
+plane the tips can take."""
 
 from collections.abc import Callable
 from functools import cache
@@ -10,9 +11,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from preshape import Prepared, plan, prepare
-from preshape.planning import Plan, PlanOptions
+from preshape.errors import TooLowError
+from preshape.hand import load_hand
+from preshape.planning import Plan, PlanOptions, plan_features
 from preshape.planning.collision import obstacles_from
-from preshape.planning.fitting import support_height
+from preshape.planning.fitting import lowest_plane, support_height
 from preshape.planning.planner import centre_offset
 from preshape.sensing.objects import ProceduralObject, composite, cuboid, cylinder
 
@@ -122,3 +125,18 @@ def test_only_an_up_facing_part_beside_the_features_is_a_support(
     assert support_height([side], scene, options=OPTIONS, reach=1.0) == pytest.approx(
         0.018, abs=2e-4
     )
+
+
+def test_an_object_below_the_lowest_aperture_plane_is_refused(
+    exact: Callable[..., list[Any]],
+) -> None:
+    # The paper hand's 8 mm tips, 2 mm off the ground: no plane below 10 mm, whose 1.5 mm
+    # slab reaches down to 8.5 mm.
+    lowest = lowest_plane(load_hand("paper"), ground_z=0.0, options=OPTIONS)
+    assert lowest == pytest.approx(0.010)
+    flat = exact(cuboid((0.06, 0.04, 0.007)))
+    with pytest.raises(TooLowError, match=r"7\.\d mm tall.*10\.0 mm aperture plane.*8\.5 mm tall"):
+        plan_features(flat, task="precision")
+    # Taller than the slab's reach from the lowest plane, it is planned (whatever comes of it).
+    result = plan_features(exact(cuboid((0.06, 0.04, 0.012))), task="precision")
+    assert result.task.value == "precision"

@@ -14,7 +14,10 @@ from preshape.bench.run import VARIANTS
 SKIP_RULE = (
     "An object is skipped when its scan is wider at its narrowest (rotating calipers on the "
     "points seen from above) than the hand can span (the widest MANIPULATION aperture between "
-    "thumb and finger tip surfaces); the planner refuses such objects."
+    "thumb and finger tip surfaces), or lower than the lowest aperture plane the tips can "
+    "take (a tip radius and the ground clearance above the ground, less the half-thickness "
+    "of the slab that cuts the features: no strategy's tips can reach it); the planner "
+    "refuses such objects."
 )
 #: Edges (m) of the wrist-error bins, by the error's largest component.
 ERROR_BINS = (0.0, 0.0025, 0.005, 0.0075, 0.01)

@@ -91,8 +91,13 @@ def height_range(
     heights = [prepared(f).by_height[0] for f in features]
     lows = [float(z[0]) for z in heights]
     highs = [float(z[-1]) for z in heights]
-    tip = float(hand.tip_radii.max())
-    return max([*lows, ground_z + tip + options.ground_clearance]), min(highs)
+    return max([*lows, lowest_plane(hand, ground_z=ground_z, options=options)]), min(highs)
+
+
+def lowest_plane(hand: Hand, *, ground_z: float, options: PlanOptions) -> float:
+    """Height (m) of the lowest aperture plane the tips can take: every strategy holds them
+    in it, their centres a tip radius and ``options.ground_clearance`` above the ground."""
+    return ground_z + float(hand.tip_radii.max()) + options.ground_clearance
 
 
 def support_height(

@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from preshape.errors import PlanningError, TooWideError
+from preshape.errors import PlanningError, TooLowError, TooWideError
 from preshape.hand import (
     Hand,
     Preshape,
@@ -40,7 +40,7 @@ from preshape.planning.collision import (
     point_slabs,
     touching_point,
 )
-from preshape.planning.fitting import fit_preshape, height_range
+from preshape.planning.fitting import fit_preshape, height_range, lowest_plane
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable, preshape_table
 from preshape.planning.result import (
@@ -170,7 +170,8 @@ def plan_features(
     further object points the hand must not hit (the rest of a scan), ``obstacle_normals``
     (M, 3) their outward normals. Unknown tasks and NaN features raise
     :class:`PlanningError`; objects wider than the hand spans its subclass
-    :class:`TooWideError`.
+    :class:`TooWideError`, and objects wholly below the lowest aperture plane the tips can
+    take (:func:`lowest_plane`) :class:`TooLowError`.
     """
     start = time.perf_counter()
     preshape = parse_task(task)
@@ -194,6 +195,18 @@ def plan_features(
             f"the object is {width * 1e3:.0f} mm across at its narrowest, wider than the "
             f"{span * 1e3:.0f} mm hand {the_hand.name!r} can span; accepted: objects up to "
             f"{span * 1e3:.0f} mm"
+        )
+    top, lowest = (
+        float(np.max(scene.points[:, 2])),
+        lowest_plane(the_hand, ground_z=ground_z, options=opts),
+    )
+    if top < lowest - opts.slab:
+        raise TooLowError(
+            f"the object is {(top - ground_z) * 1e3:.1f} mm tall, lower than the "
+            f"{(lowest - ground_z) * 1e3:.1f} mm aperture plane the tips of hand "
+            f"{the_hand.name!r} can take at the lowest (tip radius and ground clearance), "
+            f"less the {opts.slab * 1e3:.1f} mm slab of its cut; accepted: objects at least "
+            f"{(lowest - opts.slab - ground_z) * 1e3:.1f} mm tall"
         )
     by_id: dict[int, FeatureLike] = {int(f.id): PreparedFeature(f) for f in features}
     sets = candidate_sets(list(by_id.values()), options=opts)
