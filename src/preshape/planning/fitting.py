@@ -217,6 +217,7 @@ def fit_preshape(
     options: PlanOptions,
     within: tuple[float, float] | None = None,
     lift: float = 0.0,
+    thumb_at: float | None = None,
 ) -> Fit:
     """Steps 2-7 for ``gset``: the aperture plane, wrist pose and preshape joints.
 
@@ -225,6 +226,9 @@ def fit_preshape(
     Otherwise step 4 keeps, where the range allows, to heights at which the tips, ``lift``
     (m, the wrist's vertical error) lower, clear :func:`support_height` by
     ``ground_clearance``: lower down a low palm lands them on the table or the base.
+    ``thumb_at``, when given, puts the thumb's contact at that fraction (0 to 1) of the way
+    along its cut curve instead of step 5's choice among the central cut points (the
+    planner's other thumb contacts when no set grasps otherwise); steps 6 and 7 follow.
     """
     members = [features[i] for i in dict.fromkeys(gset.ids)]
     low, high = height_range(members, hand, options=options, ground_z=obstacles.ground_z)
@@ -255,7 +259,7 @@ def fit_preshape(
             )
         if math.isnan(first):
             first = height
-        fit = _fit_at(gset, features, hand, table, height, options=options)
+        fit = _fit_at(gset, features, hand, table, height, options=options, thumb_at=thumb_at)
         if not fit:
             return replace(fit, height=first)
         assert fit.T_world_palm is not None  # a feasible fit carries its pose
@@ -410,6 +414,7 @@ def _fit_at(
     height: float,
     *,
     options: PlanOptions,
+    thumb_at: float | None = None,
 ) -> Fit:
     roles = hand.role_indices
     radius = [hand.digits[roles[k]].tip_radius for k in ("thumb", "finger1", "finger2")]
@@ -429,9 +434,7 @@ def _fit_at(
                 f"fewer than {_MIN_CUT_POINTS} points with normals near the plane",
             )
     thumb_cut = cuts[0]
-    n = len(thumb_cut.centres)
-    k = min(options.thumb_candidates, n)
-    candidates = np.unique(np.round(np.linspace(0.1, 0.9, k) * (n - 1)).astype(np.int64))
+    candidates = _thumb_candidates(len(thumb_cut.centres), options=options, thumb_at=thumb_at)
     if options.fixed_abduction is not None:
         abductions = np.array([options.fixed_abduction])
     else:
@@ -531,6 +534,16 @@ def _fit_at(
         contacts=contacts,
         angles=angles,
     )
+
+
+def _thumb_candidates(n: int, *, options: PlanOptions, thumb_at: float | None) -> NDArray[np.int64]:
+    """Indices into a thumb cut curve of ``n`` ordered points to try as the thumb's contact:
+    ``options.thumb_candidates`` spread over its central 80 % (step 5), or the one point
+    ``thumb_at`` (fraction, 0 to 1) of the way along it."""
+    if thumb_at is not None:
+        return np.array([round(min(max(thumb_at, 0.0), 1.0) * (n - 1))], dtype=np.int64)
+    k = min(options.thumb_candidates, n)
+    return np.unique(np.round(np.linspace(0.1, 0.9, k) * (n - 1)).astype(np.int64))
 
 
 def _no_meeting_reason(gset: GraspingSet, height: float, options: PlanOptions) -> str:

@@ -27,6 +27,9 @@ class PlanOptions:
         other_abductions: abductions, evenly spread over the hand's range, tried at step 4's
             height when no grasp passes with step 6's (0: none); not with
             ``fixed_abduction``.
+        other_thumb_contacts: thumb contacts, evenly spread along the thumb's cut curve from
+            end to end, tried at step 4's height and at each of the other heights when no set
+            grasps with step 5's contacts at any height or abduction tried (0: none).
         hit_width: a projected closure line meets a feature where a cut point lies within this
             distance (m) of it (step 6).
         thumb_candidates: cut points tried as the thumb's contact (step 5).
@@ -61,6 +64,7 @@ class PlanOptions:
     height_step: float = 1e-3
     other_heights: int = 12
     other_abductions: int = 6
+    other_thumb_contacts: int = 5
     hit_width: float = 1.2e-3
     thumb_candidates: int = 5
     abduction_steps: int = 11
@@ -95,7 +99,7 @@ class PlanOptions:
                 raise PlanningError(f"option {f.name}: expected a finite number, got {value!r}")
             if f.name != "fixed_abduction" and value < 0:
                 raise PlanningError(f"option {f.name}: expected zero or more, got {value!r}")
-        for name in ("other_heights", "other_abductions"):
+        for name in ("other_heights", "other_abductions", "other_thumb_contacts"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool):
                 raise PlanningError(f"option {name}: expected a whole number, got {value!r}")

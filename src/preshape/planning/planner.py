@@ -218,6 +218,13 @@ def plan_features(
                 else _retry_set(gset, first, h, d, context, heights=heights)
                 for gset, (first, h, d) in zip(sets, firsts, strict=True)
             ]
+        # Step 5's thumb contacts are central on the thumb's cut curve; where none of them
+        # grasps anywhere, contacts from end to end are tried.
+        if not any(isinstance(result, Grasp) for result in results):
+            results = [
+                _retry_thumb(gset, first, h, context)
+                for gset, (first, h, _) in zip(sets, firsts, strict=True)
+            ]
         for gset, result in zip(sets, results, strict=True):
             if isinstance(result, Grasp):
                 grasps.append(result)
@@ -341,6 +348,41 @@ def _retry_set(
     return first
 
 
+def _retry_thumb(gset: GraspingSet, first: str, height: float, context: _Context) -> Grasp | str:
+    """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m; NaN
+    where no height cuts its features), nor at the other heights and abductions, with the
+    thumb's contact elsewhere on its cut curve; or ``first``.
+
+    Step 5 takes the thumb's contact among the central points of its cut curve, yet under
+    the wrist error box a contact nearer one end can be the one every corner still meets
+    (where the face is taller, or a curved feature's digits land on the part seen). The
+    ``other_thumb_contacts`` contacts spread from end to end are tried at step 4's height,
+    then at the other heights, nearest first; the first grasp whose expanded preshape also
+    clears the ground with the palm the box's half-height low is taken, its note saying
+    where the thumb was put and why.
+    """
+    features, hand, _, _, scene, error, options = context
+    if math.isnan(height) or options.other_thumb_contacts == 0:
+        return first
+    half = 0.5 * options.height_step
+    ground_need = options.ground_clearance + error[2]
+    fractions = nearest_first(np.linspace(0.0, 1.0, options.other_thumb_contacts), 0.5)
+    others = opposed_heights(gset, features, hand, height, scene.ground_z, options)
+    for h in (height, *others):
+        for fraction in fractions:
+            result, _, _ = _plan_at(
+                gset, context, within=(h - half, h + half), thumb_at=float(fraction)
+            )
+            if isinstance(result, Grasp) and _ground_gap(result, hand, scene) >= ground_need:
+                return _noted(
+                    result,
+                    f"; the thumb's contact {fraction:.0%} of the way along its cut curve: "
+                    f"step 5's contacts gave no grasp at step 4's aperture plane at "
+                    f"{height * 1e3:.1f} mm, other heights or abductions ({first})",
+                )
+    return first
+
+
 def _noted(grasp: Grasp, note: str) -> Grasp:
     """``grasp`` with ``note`` added to its chosen trajectory's record."""
     kind = grasp.strategy.trajectory.value
@@ -362,10 +404,12 @@ def _plan_at(
     *,
     within: tuple[float, float] | None = None,
     lift: bool = True,
+    thumb_at: float | None = None,
 ) -> tuple[Grasp | str, float, float]:
     """The grasp of one set with the aperture plane ``within`` (low, high) m (None: the
     whole feasible range, where the tips clear the table under the wrist's vertical error
-    if ``lift``), or the reason there is none; the plane's height (NaN where no height cuts
+    if ``lift``), the thumb's contact ``thumb_at`` of the way along its cut curve (None:
+    step 5's), or the reason there is none; the plane's height (NaN where no height cuts
     the set's features) and the abduction (rad; NaN where no aperture was fitted)."""
     features, hand, task, table, scene, error, options = context
     fit = fit_preshape(
@@ -377,6 +421,7 @@ def _plan_at(
         options=options,
         within=within,
         lift=error[2] if lift else 0.0,
+        thumb_at=thumb_at,
     )
     if not fit:
         return fit.reason, math.nan if within is not None else fit.height, math.nan
