@@ -1,4 +1,5 @@
-"""Other aperture plane heights and abductions, tried when step 4's and step 6's give no grasp."""
+"""Other aperture plane heights, abductions and thumb contacts, tried when steps 4-6 give no
+grasp."""
 
 import math
 from collections.abc import Callable
@@ -10,11 +11,14 @@ import pytest
 
 from preshape import plan
 from preshape.errors import PlanningError
-from preshape.hand import load_hand
+from preshape.hand import Preshape, load_hand
 from preshape.planning import GraspingSet, PlanOptions, plan_features
-from preshape.planning.fitting import choose_height, height_range
+from preshape.planning.collision import obstacles_from
+from preshape.planning.fitting import choose_height, fit_preshape, height_range
 from preshape.planning.planner import nearest_first, opposed_heights
-from preshape.sensing.objects import composite, cuboid, sphere
+from preshape.planning.preshapes import preshape_table
+from preshape.planning.sets import PreparedFeature
+from preshape.sensing.objects import composite, cuboid, sphere, wedge
 from preshape.sensing.striper import scan_object
 
 PAPER = load_hand("paper")
@@ -128,3 +132,53 @@ def test_a_low_step_falls_back_to_the_middle_of_its_sides() -> None:
     assert first >= 0.0175  # the top of the sides' range
     assert best.aperture_plane_z < first - 0.003  # nearer the middle
     assert best.joints["preshape"].abduction > math.radians(20)
+
+
+@pytest.mark.parametrize("thumb_at", [0.0, 0.25, 0.5, 0.75, 1.0])
+def test_a_thumb_contact_fraction_puts_the_thumb_that_far_along_its_cut(
+    exact: Exact, thumb_at: float
+) -> None:
+    # The cuboid's -x face spans y from +20 to -20 mm; its cut curve runs from +y to -y.
+    features = exact(cuboid((0.06, 0.04, 0.03)))
+    minus_x = next(f for f in features if f.normals[0, 0] < -0.5)
+    plus_x = next(f for f in features if f.normals[0, 0] > 0.5)
+    by_id = {f.id: PreparedFeature(f) for f in features}
+    options = PlanOptions()
+    scene = obstacles_from(features, voxel=options.voxel, ground_z=0.0, adopt=options.adopt)
+    table = preshape_table(PAPER, Preshape.PRECISION, grid=101)
+    gset = GraspingSet(minus_x.id, plus_x.id, plus_x.id)
+    fit = fit_preshape(
+        gset, by_id, PAPER, table, scene, options=options, within=(0.015, 0.016), thumb_at=thumb_at
+    )
+    assert fit
+    assert fit.contacts is not None
+    assert fit.contacts[0, 0] == pytest.approx(-0.03, abs=1e-4)
+    assert fit.contacts[0, 1] == pytest.approx(0.02 - 0.04 * thumb_at, abs=1.5e-3)
+
+
+def test_a_wedge_is_grasped_with_the_thumb_off_step_5s_contacts(exact: Exact) -> None:
+    # A 45 mm wedge grasped across its slope and back: from step 5's thumb contacts, a palm
+    # 10 mm high and back sweeps the thumb over the slope; a quarter of the way along the
+    # slope's cut, every corner of the wrist error box still meets the wedge.
+    features = exact(wedge(0.06, 0.04, 0.045))
+    central = PlanOptions(other_heights=0, other_abductions=0, other_thumb_contacts=0)
+    first = plan_features(features, task="precision", options=central)
+    assert not first.grasps
+    assert any("under a wrist error" in f.reason for f in first.failures)
+    result = plan_features(
+        features, task="precision", options=replace(central, other_thumb_contacts=5)
+    )
+    grasp = result.best
+    assert grasp is not None
+    failed = {f.grasping_set: f.reason for f in first.failures}
+    note = grasp.trajectories[grasp.strategy.trajectory.value]
+    assert "of the way along its cut curve" in note
+    assert failed[grasp.grasping_set] in note
+    step4 = float(note.split("step 4's aperture plane at ")[1].split(" mm")[0]) * 1e-3
+    assert grasp.aperture_plane_z == pytest.approx(step4, abs=0.5 * central.height_step + 1e-4)
+    # The thumb is off the middle of the slope (y = 0), on the slope's plane.
+    slope = next(f for f in features if f.id == grasp.grasping_set.thumb)
+    thumb = next(c for c in grasp.contacts if c.digit == "thumb")
+    assert abs(thumb.point[1]) > 0.005
+    distance = (thumb.point - slope.points) @ slope.normals[0]
+    assert abs(float(np.median(distance))) < 1.5e-3
