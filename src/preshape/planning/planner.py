@@ -222,7 +222,7 @@ def plan_features(
         # grasps anywhere, contacts from end to end are tried.
         if not any(isinstance(result, Grasp) for result in results):
             results = [
-                _retry_thumb(gset, first, h, context)
+                first if isinstance(first, Grasp) else _retry_thumb(gset, first, h, context)
                 for gset, (first, h, _) in zip(sets, firsts, strict=True)
             ]
         for gset, result in zip(sets, results, strict=True):
