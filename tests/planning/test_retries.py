@@ -156,6 +156,18 @@ def test_a_thumb_contact_fraction_puts_the_thumb_that_far_along_its_cut(
     assert fit.contacts[0, 1] == pytest.approx(0.02 - 0.04 * thumb_at, abs=1.5e-3)
 
 
+@pytest.mark.parametrize("bad", [-0.1, 1.5, math.nan])
+def test_a_thumb_contact_fraction_outside_0_to_1_is_refused(exact: Exact, bad: float) -> None:
+    features = exact(cuboid((0.06, 0.04, 0.03)))
+    by_id = {f.id: PreparedFeature(f) for f in features}
+    options = PlanOptions()
+    scene = obstacles_from(features, voxel=options.voxel, ground_z=0.0, adopt=options.adopt)
+    table = preshape_table(PAPER, Preshape.PRECISION, grid=101)
+    gset = GraspingSet(features[0].id, features[-1].id, features[-1].id)
+    with pytest.raises(PlanningError, match="thumb_at"):
+        fit_preshape(gset, by_id, PAPER, table, scene, options=options, thumb_at=bad)
+
+
 def test_a_wedge_is_grasped_with_the_thumb_off_step_5s_contacts(exact: Exact) -> None:
     # A 45 mm wedge grasped across its slope and back: from step 5's thumb contacts, a palm
     # 10 mm high and back sweeps the thumb over the slope; a quarter of the way along the

@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from preshape.errors import PlanningError
 from preshape.hand import Hand, digit_frames, forward_kinematics
 from preshape.planning.collision import Obstacles, palm_gap
 from preshape.planning.options import PlanOptions
@@ -230,6 +231,8 @@ def fit_preshape(
     along its cut curve instead of step 5's choice among the central cut points (the
     planner's other thumb contacts when no set grasps otherwise); steps 6 and 7 follow.
     """
+    if thumb_at is not None and not 0.0 <= thumb_at <= 1.0:
+        raise PlanningError(f"thumb_at {thumb_at!r}: expected a fraction from 0 to 1")
     members = [features[i] for i in dict.fromkeys(gset.ids)]
     low, high = height_range(members, hand, options=options, ground_z=obstacles.ground_z)
     names = ", ".join(str(i) for i in dict.fromkeys(gset.ids))
@@ -541,7 +544,7 @@ def _thumb_candidates(n: int, *, options: PlanOptions, thumb_at: float | None) -
     ``options.thumb_candidates`` spread over its central 80 % (step 5), or the one point
     ``thumb_at`` (fraction, 0 to 1) of the way along it."""
     if thumb_at is not None:
-        return np.array([round(min(max(thumb_at, 0.0), 1.0) * (n - 1))], dtype=np.int64)
+        return np.array([round(thumb_at * (n - 1))], dtype=np.int64)
     k = min(options.thumb_candidates, n)
     return np.unique(np.round(np.linspace(0.1, 0.9, k) * (n - 1)).astype(np.int64))
 
