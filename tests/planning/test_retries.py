@@ -105,7 +105,9 @@ def test_retried_heights_are_where_the_cut_curves_oppose(exact: Exact) -> None:
     assert len(opposed_heights(gset, by_id, PAPER, first, 0.0, none)) == 0
 
 
-@pytest.mark.parametrize("name", ["other_heights", "other_abductions", "other_thumb_contacts"])
+@pytest.mark.parametrize(
+    "name", ["other_heights", "other_abductions", "other_thumb_contacts", "thumb_heights"]
+)
 @pytest.mark.parametrize("bad", [1.5, "six", None, True, -1])
 def test_retry_counts_must_be_whole_numbers(name: str, bad: object) -> None:
     with pytest.raises(PlanningError, match=name):

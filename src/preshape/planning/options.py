@@ -30,6 +30,8 @@ class PlanOptions:
         other_thumb_contacts: thumb contacts, evenly spread along the thumb's cut curve from
             end to end, tried at step 4's height and at each of the other heights when no set
             grasps with step 5's contacts at any height or abduction tried (0: none).
+        thumb_heights: how many of the other heights, the nearest step 4's, the other thumb
+            contacts are tried at besides step 4's own.
         hit_width: a projected closure line meets a feature where a cut point lies within this
             distance (m) of it (step 6).
         thumb_candidates: cut points tried as the thumb's contact (step 5).
@@ -65,6 +67,7 @@ class PlanOptions:
     other_heights: int = 12
     other_abductions: int = 6
     other_thumb_contacts: int = 5
+    thumb_heights: int = 4
     hit_width: float = 1.2e-3
     thumb_candidates: int = 5
     abduction_steps: int = 11
@@ -99,7 +102,7 @@ class PlanOptions:
                 raise PlanningError(f"option {f.name}: expected a finite number, got {value!r}")
             if f.name != "fixed_abduction" and value < 0:
                 raise PlanningError(f"option {f.name}: expected zero or more, got {value!r}")
-        for name in ("other_heights", "other_abductions", "other_thumb_contacts"):
+        for name in ("other_heights", "other_abductions", "other_thumb_contacts", "thumb_heights"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool):
                 raise PlanningError(f"option {name}: expected a whole number, got {value!r}")

@@ -357,9 +357,9 @@ def _retry_thumb(gset: GraspingSet, first: str, height: float, context: _Context
     the wrist error box a contact nearer one end can be the one every corner still meets
     (where the face is taller, or a curved feature's digits land on the part seen). The
     ``other_thumb_contacts`` contacts spread from end to end are tried at step 4's height,
-    then at the other heights, nearest first; the first grasp whose expanded preshape also
-    clears the ground with the palm the box's half-height low is taken, its note saying
-    where the thumb was put and why.
+    then at the ``thumb_heights`` other heights nearest it; the first grasp whose expanded
+    preshape also clears the ground with the palm the box's half-height low is taken, its
+    note saying where the thumb was put and why.
     """
     features, hand, _, _, scene, error, options = context
     if math.isnan(height) or options.other_thumb_contacts == 0:
@@ -368,7 +368,7 @@ def _retry_thumb(gset: GraspingSet, first: str, height: float, context: _Context
     ground_need = options.ground_clearance + error[2]
     fractions = nearest_first(np.linspace(0.0, 1.0, options.other_thumb_contacts), 0.5)
     others = opposed_heights(gset, features, hand, height, scene.ground_z, options)
-    for h in (height, *others):
+    for h in (height, *others[: options.thumb_heights]):
         for fraction in fractions:
             result, _, _ = _plan_at(
                 gset, context, within=(h - half, h + half), thumb_at=float(fraction)
