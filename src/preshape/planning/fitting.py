@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from preshape.errors import PlanningError
 from preshape.hand import Hand, digit_frames, forward_kinematics
 from preshape.planning.collision import Obstacles, palm_gap
 from preshape.planning.options import PlanOptions
@@ -231,6 +232,7 @@ def fit_preshape(
     options: PlanOptions,
     within: tuple[float, float] | None = None,
     lift: float = 0.0,
+    thumb_at: float | None = None,
 ) -> Fit:
     """Steps 2-7 for ``gset``: the aperture plane, wrist pose and preshape joints.
 
@@ -239,7 +241,12 @@ def fit_preshape(
     Otherwise step 4 keeps, where the range allows, to heights at which the tips, ``lift``
     (m, the wrist's vertical error) lower, clear :func:`support_height` by
     ``ground_clearance``: lower down a low palm lands them on the table or the base.
+    ``thumb_at``, when given, puts the thumb's contact at that fraction (0 to 1) of the way
+    along its cut curve instead of step 5's choice among the central cut points (the
+    planner's other thumb contacts when no set grasps otherwise); steps 6 and 7 follow.
     """
+    if thumb_at is not None and not 0.0 <= thumb_at <= 1.0:
+        raise PlanningError(f"thumb_at {thumb_at!r}: expected a fraction from 0 to 1")
     members = [features[i] for i in dict.fromkeys(gset.ids)]
     low, high = height_range(members, hand, options=options, ground_z=obstacles.ground_z)
     names = ", ".join(str(i) for i in dict.fromkeys(gset.ids))
@@ -270,7 +277,7 @@ def fit_preshape(
             )
         if math.isnan(first):
             first = height
-        fit = _fit_at(gset, features, hand, table, height, options=options)
+        fit = _fit_at(gset, features, hand, table, height, options=options, thumb_at=thumb_at)
         if not fit:
             return replace(fit, height=first)
         assert fit.T_world_palm is not None  # a feasible fit carries its pose
@@ -425,6 +432,7 @@ def _fit_at(
     height: float,
     *,
     options: PlanOptions,
+    thumb_at: float | None = None,
 ) -> Fit:
     roles = hand.role_indices
     radius = [hand.digits[roles[k]].tip_radius for k in ("thumb", "finger1", "finger2")]
@@ -444,9 +452,7 @@ def _fit_at(
                 f"fewer than {_MIN_CUT_POINTS} points with normals near the plane",
             )
     thumb_cut = cuts[0]
-    n = len(thumb_cut.centres)
-    k = min(options.thumb_candidates, n)
-    candidates = np.unique(np.round(np.linspace(0.1, 0.9, k) * (n - 1)).astype(np.int64))
+    candidates = _thumb_candidates(len(thumb_cut.centres), options=options, thumb_at=thumb_at)
     if options.fixed_abduction is not None:
         abductions = np.array([options.fixed_abduction])
     else:
@@ -546,6 +552,16 @@ def _fit_at(
         contacts=contacts,
         angles=angles,
     )
+
+
+def _thumb_candidates(n: int, *, options: PlanOptions, thumb_at: float | None) -> NDArray[np.int64]:
+    """Indices into a thumb cut curve of ``n`` ordered points to try as the thumb's contact:
+    ``options.thumb_candidates`` spread over its central 80 % (step 5), or the one point
+    ``thumb_at`` (fraction, 0 to 1) of the way along it."""
+    if thumb_at is not None:
+        return np.array([round(thumb_at * (n - 1))], dtype=np.int64)
+    k = min(options.thumb_candidates, n)
+    return np.unique(np.round(np.linspace(0.1, 0.9, k) * (n - 1)).astype(np.int64))
 
 
 def _no_meeting_reason(gset: GraspingSet, height: float, options: PlanOptions) -> str:
