@@ -120,6 +120,20 @@ def test_bad_input_is_one_line_and_exit_two(
     assert not (tmp_path / "out" / "plan.json").exists()
 
 
+def test_an_unwritable_plan_file_is_one_line_and_exit_two(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    target = tmp_path / "plan.json"
+    target.mkdir()  # a folder where the file should go
+    code, out, err = _run(
+        ["plan", "sphere", "--task", "lateral", "--json", "--out", str(tmp_path)], capsys
+    )
+    assert (code, out) == (2, "")
+    assert err.strip() == (
+        f"preshape plan: error: plan file {str(target)!r} cannot be written: Is a directory"
+    )
+
+
 @pytest.mark.parametrize("kind", ["mesh", "scan"])
 def test_mesh_and_scan_files_plan_like_the_scene(
     kind: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]

@@ -101,14 +101,15 @@ def plan_input(
 def write_outputs(
     result: Plan, data: Mapping[str, Any], out: Path, *, title: str, figures: int = FIGURES
 ) -> list[Path]:
-    """Write ``plan.json`` and figures of the best ``figures`` grasps of ``result`` (or of the
-    object alone when there is none) into ``out``; return the paths written."""
-    from preshape.planning import write_plan
+    """Write ``data`` (``result``'s plan file content) as ``plan.json`` and figures of the best
+    ``figures`` grasps (or of the object alone when there is none) into ``out``; return the
+    paths written."""
+    from preshape.planning import write_plan_data
     from preshape.viz.plan import plan_figure
 
     make_folder(out)
     written = [out / "plan.json"]
-    write_plan(written[0], result)
+    write_plan_data(written[0], data)
     features = tuple(result.features)
     grasps = data["grasps"][:figures]
     for rank in range(len(grasps)):

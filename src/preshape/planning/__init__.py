@@ -6,7 +6,8 @@ trajectory choice under wrist error, expansion, contacts, quality and ranking.
 several tasks;
 :func:`plan_features` from graspable features. A :class:`Plan` holds the ranked
 :class:`Grasp` values and the :class:`Failure` of every set that gave none;
-:func:`plan_to_dict` / :func:`write_plan` / :func:`read_plan` give the plan file
+:func:`plan_to_dict` / :func:`write_plan` (:func:`write_plan_data` for the dict) /
+:func:`read_plan` give the plan file
 (``"schema": "preshape.plan/1"``).
 """
 
@@ -18,6 +19,7 @@ from preshape.planning.planfile import (
     read_plan,
     validate_plan,
     write_plan,
+    write_plan_data,
 )
 from preshape.planning.planner import PLANNED_TASKS, hand_span, plan, plan_features, prepare
 from preshape.planning.result import (
@@ -60,4 +62,5 @@ __all__ = [
     "read_plan",
     "validate_plan",
     "write_plan",
+    "write_plan_data",
 ]

@@ -184,8 +184,13 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
 
 def write_plan(path: str | Path, plan: Plan) -> None:
     """Write ``plan`` as a plan file (JSON) at ``path``."""
+    write_plan_data(path, plan_to_dict(plan))
+
+
+def write_plan_data(path: str | Path, data: Mapping[str, Any]) -> None:
+    """Write ``data``, a plan file's content as :func:`plan_to_dict` gives it, at ``path``."""
     try:
-        Path(path).write_text(json.dumps(plan_to_dict(plan), indent=1) + "\n", encoding="utf-8")
+        Path(path).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
     except OSError as error:
         raise PlanningError(
             f"plan file {str(path)!r} cannot be written: {error.strerror}"
