@@ -4,21 +4,46 @@ import contextlib
 import io
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from preshape.cli.demo import HELD, PAPER, SCENES, TASKS
 from preshape.cli.main import main
 from preshape.planning import validate_plan
+from preshape.sensing import scenes
+from preshape.sensing.scan import ScanSet
+from preshape.sensing.striper import scan_object
 
 
 @pytest.fixture(scope="module")
-def demo(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str, str]:
+def scanned() -> list[str]:
+    """The source of every scan the demo makes, in order."""
+    return []
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory: pytest.TempPathFactory, scanned: list[str]) -> tuple[Path, str, str]:
     out = tmp_path_factory.mktemp("demo")
     stdout, stderr = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+
+    def counted(obj: Any, *args: Any, **kwargs: Any) -> ScanSet:
+        scans = scan_object(obj, *args, **kwargs)
+        scanned.append(scans.source)
+        return scans
+
+    with (
+        pytest.MonkeyPatch.context() as patch,
+        contextlib.redirect_stdout(stdout),
+        contextlib.redirect_stderr(stderr),
+    ):
+        patch.setattr(scenes, "scan_object", counted)
         assert main(["demo", "--out", str(out)]) == 0
     return out, stdout.getvalue(), stderr.getvalue()
+
+
+def test_each_scene_is_scanned_once(demo: tuple[Path, str, str], scanned: list[str]) -> None:
+    assert sorted(scanned) == sorted(SCENES)
 
 
 def test_every_scene_and_task_is_planned_and_drawn(demo: tuple[Path, str, str]) -> None:
@@ -29,7 +54,7 @@ def test_every_scene_and_task_is_planned_and_drawn(demo: tuple[Path, str, str]) 
             data = json.loads((folder / "plan.json").read_text())
             validate_plan(data)
             assert data["task"] == task
-            assert data["input"] == data["input"] | {"kind": "scene"}
+            assert data["input"] == data["input"] | {"kind": "scene", "source": scene}
             figure = "grasp-1.png" if data["grasps"] else "object.png"
             assert (folder / figure).stat().st_size > 20_000
         assert (out / f"{scene}-range.png").stat().st_size > 20_000
