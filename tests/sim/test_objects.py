@@ -75,6 +75,19 @@ def test_the_manifest_gives_mass_and_collision_mesh(tmp_path: Path) -> None:
     assert len(obj.pieces) == 2
 
 
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [("{not json", "cannot be read"), ('{"objects": [{"collision": "c.stl"}]}', "must be")],
+)
+def test_a_broken_manifest_beside_the_mesh_is_refused(
+    tmp_path: Path, text: str, message: str
+) -> None:
+    _box((0.04, 0.04, 0.04), (0, 0, 0.02)).export(tmp_path / "mesh.stl")
+    (tmp_path / "manifest.json").write_text(text)
+    with pytest.raises(SimError, match=f"manifest '{tmp_path / 'manifest.json'}' {message}"):
+        load_object(tmp_path / "mesh.stl")
+
+
 def test_scenes_rebuild_from_their_names() -> None:
     obj = load_object("small-cuboid")
     assert obj.volume == pytest.approx(0.03 * 0.026 * 0.03)

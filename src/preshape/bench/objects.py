@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import trimesh
@@ -14,6 +14,7 @@ from preshape.errors import SensingError, SimError
 from preshape.sensing.objects import procedural_set
 from preshape.sensing.readers import load_mesh
 from preshape.sensing.scenes import scene_names, scene_object
+from preshape.sim.objects import read_manifest
 
 MESH_SUFFIXES = (".ply", ".stl", ".obj", ".off", ".glb")
 
@@ -48,29 +49,16 @@ def builtin_objects(*, seed: int = 0) -> list[BenchObject]:
     return objects
 
 
-def _manifest(folder: Path) -> list[dict[str, object]]:
-    path = folder / "manifest.json"
-    if not path.is_file():
-        return [
-            {"name": p.stem, "mesh": p.name}
-            for p in sorted(folder.iterdir())
-            if p.suffix.lower() in MESH_SUFFIXES
-        ]
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as error:
-        raise SimError(
-            f"objects folder {str(folder)!r}: manifest.json cannot be read: {error}"
-        ) from None
-    entries = data.get("objects") if isinstance(data, dict) else None
-    if not isinstance(entries, list) or not all(
-        isinstance(e, dict) and "mesh" in e for e in entries
-    ):
-        raise SimError(
-            f'objects folder {str(folder)!r}: manifest.json must be {{"objects": [{{"mesh": '
-            'PATH, "collision": PATH, "mass_kg": KG}, ...]}}'
-        )
-    return entries
+def _entries(folder: Path) -> list[dict[str, Any]]:
+    """The entries of ``folder``'s manifest, else one per mesh file in it."""
+    entries = read_manifest(folder)
+    if entries is not None:
+        return entries
+    return [
+        {"name": p.stem, "mesh": p.name}
+        for p in sorted(folder.iterdir())
+        if p.suffix.lower() in MESH_SUFFIXES
+    ]
 
 
 def folder_objects(folder: str | Path, *, names: tuple[str, ...] = ()) -> list[BenchObject]:
@@ -80,7 +68,7 @@ def folder_objects(folder: str | Path, *, names: tuple[str, ...] = ()) -> list[B
     root = Path(folder)
     if not root.is_dir():
         raise SimError(f"objects {str(folder)!r}: expected 'builtin' or a folder of meshes")
-    entries = _manifest(root)
+    entries = _entries(root)
     if names:
         known = {
             str(e.get("name") or Path(str(e["mesh"])).parent.name or e["mesh"]) for e in entries

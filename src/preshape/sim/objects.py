@@ -128,22 +128,32 @@ def make_object(
     return SimObject(name, pieces, float(mass) if mass is not None else density * volume)
 
 
+def read_manifest(folder: Path) -> list[dict[str, Any]] | None:
+    """The entries of ``folder``'s ``manifest.json`` (see the module docstring), each with a
+    ``mesh``; None when the folder has no manifest."""
+    path = folder / "manifest.json"
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as error:
+        raise SimError(f"manifest {str(path)!r} cannot be read: {error}") from None
+    entries = data.get("objects") if isinstance(data, dict) else None
+    if not isinstance(entries, list) or not all(
+        isinstance(e, dict) and "mesh" in e for e in entries
+    ):
+        raise SimError(
+            f'manifest {str(path)!r} must be {{"objects": [{{"mesh": PATH, "collision": PATH, '
+            '"mass_kg": KG}, ...]}}'
+        )
+    return entries
+
+
 def _manifest_entry(path: Path) -> tuple[dict[str, Any], Path] | None:
     target = path.resolve()
     for folder in (path.parent, path.parent.parent):
-        manifest = folder / "manifest.json"
-        if not manifest.is_file():
-            continue
-        try:
-            data = json.loads(manifest.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as error:
-            raise SimError(f"manifest {str(manifest)!r} cannot be read: {error}") from None
-        entries = data.get("objects", []) if isinstance(data, dict) else []
-        for entry in entries:
-            if (
-                isinstance(entry, dict)
-                and (folder / str(entry.get("mesh", ""))).resolve() == target
-            ):
+        for entry in read_manifest(folder) or ():
+            if (folder / str(entry["mesh"])).resolve() == target:
                 return entry, folder
     return None
 
