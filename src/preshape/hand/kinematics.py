@@ -17,6 +17,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike
 
+from preshape.arrays import read_only
 from preshape.errors import HandError
 from preshape.hand.model import FloatArray, Hand
 
@@ -85,9 +86,7 @@ def digit_frames(hand: Hand, abduction: ArrayLike) -> tuple[FloatArray, FloatArr
 @lru_cache(maxsize=64)
 def _frames_at(hand: Hand, abduction: float) -> tuple[FloatArray, FloatArray]:
     bases, u = _frames(hand, np.asarray(abduction))
-    bases.setflags(write=False)
-    u.setflags(write=False)
-    return bases, u
+    return read_only(bases), read_only(u)
 
 
 def _frames(hand: Hand, abduction: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -19,6 +19,7 @@ from typing import Self
 import numpy as np
 from numpy.typing import NDArray
 
+from preshape.arrays import read_only
 from preshape.errors import HandError
 
 FloatArray = NDArray[np.float64]
@@ -168,27 +169,27 @@ class Hand:
     @cached_property
     def lower(self) -> FloatArray:
         """Lower joint limits, ``(n_joints,)`` radians."""
-        return _frozen(np.array([j.lower for j in self.joints]))
+        return read_only(np.array([j.lower for j in self.joints]))
 
     @cached_property
     def upper(self) -> FloatArray:
         """Upper joint limits, ``(n_joints,)`` radians."""
-        return _frozen(np.array([j.upper for j in self.joints]))
+        return read_only(np.array([j.upper for j in self.joints]))
 
     @cached_property
     def centres(self) -> FloatArray:
         """Centres of the joint ranges, ``(n_joints,)`` radians."""
-        return _frozen(0.5 * (self.lower + self.upper))
+        return read_only(0.5 * (self.lower + self.upper))
 
     @cached_property
     def link_lengths(self) -> FloatArray:
         """Link lengths, ``(n_digits, n_joints)`` metres."""
-        return _frozen(np.array([[link.length for link in d.links] for d in self.digits]))
+        return read_only(np.array([[link.length for link in d.links] for d in self.digits]))
 
     @cached_property
     def link_radii(self) -> FloatArray:
         """Link radii, ``(n_digits, n_joints)`` metres."""
-        return _frozen(np.array([[link.radius for link in d.links] for d in self.digits]))
+        return read_only(np.array([[link.radius for link in d.links] for d in self.digits]))
 
     @cached_property
     def digit_geometry(self) -> FloatArray:
@@ -196,21 +197,15 @@ class Hand:
         abduction: ``(n_digits, 3, 3)`` (metres; unit vectors)."""
         rows = np.array([(d.pivot, d.base, d.direction) for d in self.digits])
         rows[:, 1] -= rows[:, 0]
-        return _frozen(rows)
+        return read_only(rows)
 
     @cached_property
     def tip_radii(self) -> FloatArray:
         """Fingertip radii, ``(n_digits,)`` metres."""
-        return _frozen(np.array([d.tip_radius for d in self.digits]))
+        return read_only(np.array([d.tip_radius for d in self.digits]))
 
     @cached_property
     def abduction_signs(self) -> FloatArray:
         """Abduction sign of each digit, ``(n_digits,)``: +1, −1, or 0 for a fixed digit."""
         signs = dict(self.abduction.signs)
-        return _frozen(np.array([float(signs.get(name, 0)) for name in self.digit_names]))
-
-
-def _frozen(array: FloatArray) -> FloatArray:
-    """``array``, made read-only, as a cached value shared by every caller."""
-    array.setflags(write=False)
-    return array
+        return read_only(np.array([float(signs.get(name, 0)) for name in self.digit_names]))

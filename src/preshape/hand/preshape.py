@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
 
+from preshape.arrays import read_only
 from preshape.errors import HandError
 from preshape.hand.kinematics import (
     aperture_size,
@@ -191,8 +192,8 @@ def solve_preshape(
         aperture=float(aperture_size(hand, tips)),
         radial_offset=float(_radial(hand, q)),
         abduction=delta,
-        joints=_frozen(joints),
-        tips_palm=_frozen(tips),
+        joints=read_only(joints),
+        tips_palm=read_only(tips),
         depth=float(np.mean(tips[:, 2])),
         deviation=float(task_deviation(hand, preshape, q)),
     )
@@ -497,13 +498,8 @@ def _infeasible(
         aperture=target if by_size else nan,
         radial_offset=nan if by_size else target,
         abduction=delta,
-        joints=_frozen(np.full((hand.n_digits, hand.n_joints), nan)),
-        tips_palm=_frozen(np.full((hand.n_digits, 3), nan)),
+        joints=read_only(np.full((hand.n_digits, hand.n_joints), nan)),
+        tips_palm=read_only(np.full((hand.n_digits, 3), nan)),
         depth=nan,
         deviation=nan,
     )
-
-
-def _frozen(array: FloatArray) -> FloatArray:
-    array.setflags(write=False)
-    return array

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from preshape.arrays import read_only
 from preshape.errors import HandError
 from preshape.hand.kinematics import (
     Capsules,
@@ -192,7 +193,11 @@ def trajectory(
             rates > 0, (upper - q0) / rates, np.where(rates < 0, (lower - q0) / rates, np.inf)
         )
     travel = np.min(room, axis=-1).clip(0.0, None)
-    q0.setflags(write=False)
-    travel.setflags(write=False)
-    rates.setflags(write=False)
-    return Trajectory(hand, mode, q0, check_abduction(hand, abduction), rates, travel)
+    return Trajectory(
+        hand,
+        mode,
+        read_only(q0),
+        check_abduction(hand, abduction),
+        read_only(rates),
+        read_only(travel),
+    )

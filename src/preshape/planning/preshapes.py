@@ -17,6 +17,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from preshape.arrays import read_only
 from preshape.hand import Hand, Preshape, joints_from_free, last_link_angle, task_deviation
 from preshape.planning.sets import FloatArray
 from preshape.sensing.grouping import least_per_key
@@ -130,9 +131,7 @@ def _table(hand: Hand, preshape: Preshape, grid: int) -> PreshapeTable:
     deviation = task_deviation(hand, preshape, q)
     bins = np.floor(offsets / _BIN).astype(np.int64)
     best = least_per_key(bins, deviation)
-    arrays = mesh[best], offsets[best], deviation[best]
-    for array in arrays:
-        array.setflags(write=False)
+    arrays = read_only(mesh[best]), read_only(offsets[best]), read_only(deviation[best])
     return PreshapeTable(
         hand=hand,
         task=preshape,

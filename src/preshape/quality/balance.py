@@ -18,6 +18,7 @@ from itertools import combinations
 
 import numpy as np
 
+from preshape.arrays import read_only
 from preshape.quality.contacts import FloatArray, det3
 
 #: Ray weights within this (relative to the ray's largest) of zero count as zero.
@@ -30,9 +31,7 @@ def _subsets(count: int) -> tuple[np.ndarray, np.ndarray]:
     (4, 3); read-only."""
     subsets = np.array(list(combinations(range(2 * count), 4)))
     others = np.array([[j for j in range(4) if j != k] for k in range(4)])
-    for array in (subsets, others):
-        array.flags.writeable = False
-    return subsets, others
+    return read_only(subsets), read_only(others)
 
 
 def balancing_weights(edges: FloatArray, *, residual: float) -> FloatArray | None:

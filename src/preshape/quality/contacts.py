@@ -15,6 +15,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from preshape.arrays import read_only
 from preshape.errors import QualityError
 
 FloatArray = NDArray[np.float64]
@@ -233,8 +234,7 @@ def _edge_ring(edges: int) -> FloatArray:
     """``(cos θ_k, sin θ_k)`` (K, 2) of the cone edges at ``θ_k = 2πk / K``; read-only."""
     angles = 2.0 * np.pi * np.arange(edges) / edges
     ring = np.column_stack([np.cos(angles), np.sin(angles)])
-    ring.flags.writeable = False
-    return ring
+    return read_only(ring)
 
 
 def contact_wrenches(

@@ -37,6 +37,7 @@ from itertools import combinations, permutations
 
 import numpy as np
 
+from preshape.arrays import read_only
 from preshape.quality.contacts import FloatArray, det3
 
 #: Margin on the facet parameters (relative to ``α ~ 1``) below which a candidate is a tie.
@@ -231,7 +232,7 @@ def _tables(m: int) -> _Tables:
     )
     for value in vars(tables).values():
         if isinstance(value, np.ndarray):
-            value.flags.writeable = False
+            read_only(value)
     return tables
 
 

@@ -22,6 +22,7 @@ from itertools import combinations
 
 import numpy as np
 
+from preshape.arrays import read_only
 from preshape.quality.contacts import FloatArray, cross, det3
 
 
@@ -77,9 +78,7 @@ def _pairs_and_triples(count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     contacts = np.array(list(combinations(range(count), 3)), dtype=int).reshape(-1, 3)
     signs = np.indices((2, 2, 2)).reshape(3, -1).T
     triples = (contacts[:, None, :] + count * signs[None, :, :]).reshape(-1, 3)
-    for array in (contact, plane, triples):
-        array.flags.writeable = False
-    return contact, plane, triples
+    return read_only(contact), read_only(plane), read_only(triples)
 
 
 def _same_contact_candidates(
