@@ -10,6 +10,7 @@ import pytest
 
 from preshape.errors import QualityError
 from preshape.quality import epsilon, force_closure, min_friction
+from preshape.quality.contacts import contact_generators
 
 POINTS = np.array([[0.03, 0.0, 0.0], [-0.03, 0.0, 0.0], [0.0, 0.03, 0.0]])
 NORMALS = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
@@ -63,3 +64,30 @@ def test_planar_grasp_rejects_out_of_plane_wrench() -> None:
         min_friction(POINTS, NORMALS, planar=True, external_wrench=[0, 0, -1.0, 0, 0, 0])
     # In 3-D the same wrench is a valid load.
     assert min_friction(POINTS, NORMALS, planar=False, external_wrench=[0, 0, -1.0, 0, 0, 0])
+
+
+def test_contact_generators_are_the_friction_cone_edges_about_the_centroid() -> None:
+    points = np.array([[-0.01, 0.0, 0.0], [0.02, 0.0, 0.0]])
+    normals = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    options: dict[str, Any] = {"reference": None, "length": None, "cone_edges": 4}
+    generators, length = contact_generators(points, normals, mu=0.5, planar=False, **options)
+    assert generators.shape == (2, 4, 6)
+    assert length == pytest.approx(0.015)  # farthest contact from the centroid x = 5 mm
+    forces = generators[..., :3]
+    inward = -normals[:, None, :]
+    np.testing.assert_allclose(np.sum(forces * inward, axis=2), 1.0)
+    np.testing.assert_allclose(np.linalg.norm(forces - inward, axis=2), 0.5)
+    arms = points - np.array([0.005, 0.0, 0.0])
+    np.testing.assert_allclose(
+        generators[..., 3:], np.cross(arms[:, None, :], forces) / 0.015, atol=1e-15
+    )
+    soft, _ = contact_generators(
+        points, normals, mu=0.5, torsional_mu=0.001, planar=False, **options
+    )
+    assert soft.shape == (2, 6, 6)
+    planar, scale = contact_generators(
+        points, normals, mu=0.5, planar=True, **(options | {"length": 0.1})
+    )
+    assert (planar.shape, scale) == ((2, 2, 3), 0.1)
+    with pytest.raises(QualityError, match="torsional_mu must be"):
+        contact_generators(points, normals, mu=0.5, torsional_mu=-1.0, planar=False, **options)

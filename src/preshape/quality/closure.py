@@ -13,13 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from preshape.quality.contacts import (
-    check_coefficient,
-    contact_wrenches,
-    primitive_wrenches,
-    reference_and_length,
-    validate_contacts,
-)
+from preshape.quality.contacts import contact_generators
 from preshape.quality.program import INF, LinearProgram
 
 
@@ -73,15 +67,16 @@ def force_closure(
     rank_tol : float
         Relative tolerance on singular values for the rank of the contact wrenches.
     """
-    p, n = validate_contacts(points, normals)
-    mu = check_coefficient(mu, "mu")
-    if torsional_mu is not None:
-        torsional_mu = check_coefficient(torsional_mu, "torsional_mu")
-    ref, length = reference_and_length(p, reference=None, length=None)
-    wrenches = contact_wrenches(
-        p, n, reference=ref, length=length, cone_edges=cone_edges, plane_normal=None
+    generators, _ = contact_generators(
+        points,
+        normals,
+        mu=mu,
+        torsional_mu=torsional_mu,
+        reference=None,
+        length=None,
+        cone_edges=cone_edges,
+        planar=False,
     )
-    generators = primitive_wrenches(wrenches, mu=mu, torsional_mu=torsional_mu)
     matrix = generators.reshape(-1, generators.shape[2]).T  # (6, M)
     sing = np.linalg.svd(matrix, compute_uv=False)
     rank = int(np.sum(sing > rank_tol * sing[0]))

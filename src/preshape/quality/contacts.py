@@ -323,6 +323,37 @@ def primitive_wrenches(
     return np.concatenate([edges, torsion], axis=1)
 
 
+def contact_generators(
+    points: ArrayLike,
+    normals: ArrayLike,
+    *,
+    mu: float,
+    torsional_mu: float | None = None,
+    reference: ArrayLike | None,
+    length: float | None,
+    cone_edges: int,
+    planar: bool,
+) -> tuple[FloatArray, float]:
+    """The primitive wrenches (N, M, D) of validated contacts (:func:`primitive_wrenches`)
+    and the characteristic length (metres) their torques were divided by.
+
+    ``points`` (N, 3) metres and outward ``normals`` (N, 3) as :func:`validate_contacts`
+    takes them; ``mu`` and ``torsional_mu`` (metres) finite and >= 0; ``reference`` and
+    ``length`` as :func:`reference_and_length` takes them; ``planar``: wrenches in the
+    contacts' best-fit plane, else 6-D.
+    """
+    p, n = validate_contacts(points, normals)
+    mu = check_coefficient(mu, "mu")
+    if torsional_mu is not None:
+        torsional_mu = check_coefficient(torsional_mu, "torsional_mu")
+    ref, scale = reference_and_length(p, reference=reference, length=length)
+    plane = best_plane(p, n)[0] if planar else None
+    wrenches = contact_wrenches(
+        p, n, reference=ref, length=scale, cone_edges=cone_edges, plane_normal=plane
+    )
+    return primitive_wrenches(wrenches, mu=mu, torsional_mu=torsional_mu), scale
+
+
 def check_coefficient(value: float, name: str) -> float:
     """``value`` as a float if it is finite and >= 0, else QualityError naming ``name``."""
     number = float(value)

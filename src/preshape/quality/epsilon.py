@@ -22,15 +22,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial import ConvexHull
 
 from preshape.errors import QualityError
-from preshape.quality.contacts import (
-    FloatArray,
-    best_plane,
-    check_coefficient,
-    contact_wrenches,
-    primitive_wrenches,
-    reference_and_length,
-    validate_contacts,
-)
+from preshape.quality.contacts import FloatArray, contact_generators
 from preshape.quality.hull import HullMeasures, three_contact_hull
 
 NORMS = ("L1", "Linf")
@@ -110,14 +102,15 @@ def epsilon(
     """
     if norm not in NORMS:
         raise QualityError(f"norm must be one of {', '.join(NORMS)}, got {norm!r}")
-    p, n = validate_contacts(points, normals)
-    mu = check_coefficient(mu, "mu")
-    ref, scale = reference_and_length(p, reference=reference, length=length)
-    plane = best_plane(p, n)[0] if planar else None
-    wrenches = contact_wrenches(
-        p, n, reference=ref, length=scale, cone_edges=cone_edges, plane_normal=plane
+    generators, scale = contact_generators(
+        points,
+        normals,
+        mu=mu,
+        reference=reference,
+        length=length,
+        cone_edges=cone_edges,
+        planar=planar,
     )
-    generators = primitive_wrenches(wrenches, mu=mu)
     dim = generators.shape[2]
     if norm == "L1":
         cloud = generators.reshape(-1, dim)
@@ -128,7 +121,7 @@ def epsilon(
     if rank < dim:
         return Epsilon(0.0, 0.0, f"the wrench space is flat: rank {rank} of {dim}", norm, scale)
     measures = None
-    if norm == "L1" and dim == 6 and mu > 0.0:
+    if norm == "L1" and dim == 6 and float(mu) > 0.0:
         measures = three_contact_hull(generators)
     if measures is None:
         measures = _qhull_measures(cloud)
