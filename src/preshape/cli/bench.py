@@ -13,6 +13,7 @@ import os
 import sys
 from typing import Any
 
+from preshape.cli.hand import add_wrist_error_argument
 from preshape.errors import SimError
 
 
@@ -45,13 +46,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--trials", type=int, default=10, metavar="K", help="sampled wrist errors per grasp"
     )
-    parser.add_argument(
-        "--wrist-error",
-        type=float,
-        default=0.01,
-        metavar="METRES",
-        help="half-width of the wrist error box (default 0.01)",
-    )
+    add_wrist_error_argument(parser)
     parser.add_argument("--jobs", type=int, default=1, metavar="N", help="processes")
     parser.add_argument("--out", default="bench-out", metavar="DIR", help="results folder")
     parser.add_argument("--seed", type=int, default=0, help="seed of the wrist errors")

@@ -36,6 +36,18 @@ def add_hand_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_wrist_error_argument(parser: argparse.ArgumentParser) -> None:
+    """Add the ``--wrist-error METRES`` option of the commands that plan or execute grasps."""
+    parser.add_argument(
+        "--wrist-error",
+        type=float,
+        default=0.01,
+        metavar="METRES",
+        help="wrist positioning error: half-width of the error box in x, y and z of the palm "
+        "frame (default 0.01)",
+    )
+
+
 def register(subparsers: Any) -> None:
     """Add the ``hand`` subcommand."""
     parser = subparsers.add_parser(

@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from preshape.cli.hand import add_hand_argument
+from preshape.cli.hand import add_hand_argument, add_wrist_error_argument
 from preshape.errors import PlanningError
 from preshape.hand import Preshape, load_hand
 from preshape.viz.plan import ROLES, format_deviation
@@ -52,13 +52,7 @@ def register(subparsers: Any) -> None:
         "--task", required=True, choices=[t.value for t in _TASKS], help="the grasp's task"
     )
     add_hand_argument(parser)
-    parser.add_argument(
-        "--wrist-error",
-        type=float,
-        default=0.01,
-        metavar="METRES",
-        help="wrist positioning error, half-width of the box in x, y and z (default 0.01)",
-    )
+    add_wrist_error_argument(parser)
     parser.add_argument(
         "--out",
         default=DEFAULT_OUT,

@@ -14,6 +14,7 @@ import math
 import os
 from typing import Any
 
+from preshape.cli.hand import add_wrist_error_argument
 from preshape.errors import PlanningError, SimError
 
 
@@ -33,13 +34,7 @@ def register(subparsers: Any) -> None:
         help="the object's mesh file (pose from the plan's T_world_object), or a built-in scene",
     )
     parser.add_argument("--trials", type=int, default=10, metavar="K", help="sampled trials")
-    parser.add_argument(
-        "--wrist-error",
-        type=float,
-        default=0.01,
-        metavar="METRES",
-        help="half-width of the wrist error box, palm frame (default 0.01)",
-    )
+    add_wrist_error_argument(parser)
     parser.add_argument("--seed", type=int, default=0, help="seed of the wrist errors")
     parser.add_argument("--grasp", type=int, default=0, metavar="N", help="grasp index (0 best)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
