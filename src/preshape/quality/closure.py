@@ -68,14 +68,7 @@ def force_closure(
         Relative tolerance on singular values for the rank of the contact wrenches.
     """
     generators, _ = contact_generators(
-        points,
-        normals,
-        mu=mu,
-        torsional_mu=torsional_mu,
-        reference=None,
-        length=None,
-        cone_edges=cone_edges,
-        planar=False,
+        points, normals, mu=mu, torsional_mu=torsional_mu, cone_edges=cone_edges
     )
     matrix = generators.reshape(-1, generators.shape[2]).T  # (6, M)
     sing = np.linalg.svd(matrix, compute_uv=False)

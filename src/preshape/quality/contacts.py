@@ -329,10 +329,10 @@ def contact_generators(
     *,
     mu: float,
     torsional_mu: float | None = None,
-    reference: ArrayLike | None,
-    length: float | None,
+    reference: ArrayLike | None = None,
+    length: float | None = None,
     cone_edges: int,
-    planar: bool,
+    planar: bool = False,
 ) -> tuple[FloatArray, float]:
     """The primitive wrenches (N, M, D) of validated contacts (:func:`primitive_wrenches`)
     and the characteristic length (metres) their torques were divided by.
