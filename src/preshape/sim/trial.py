@@ -101,7 +101,7 @@ class TrialResult:
     motion of the object relative to the palm during lift and hold; ``rise`` m, how far the
     object rose; ``digits`` the roles touching the object after the squeeze; ``reason`` why it
     failed (``""`` when held): ``penetration at start``, ``digit missed``, ``dropped`` or
-    ``slipped``, with details; ``gravity`` the gravity test, held or not per direction of
+    ``slipped``, with details (a missed digit that stalled on the ground says so); ``gravity`` the gravity test, held or not per direction of
     :data:`GRAVITY_DIRECTIONS` (None when not run).
     """
 
@@ -296,11 +296,12 @@ class _Run:
         name = self.model.geom(int(hand_geom[worst])).name
         return f"penetration at start: {name} {-dist[worst] * 1e3:.1f} mm inside {what}"
 
-    def touching(self) -> tuple[str, ...]:
-        """Roles whose digits touch the object."""
+    def touching(self, *, ground: bool = False) -> tuple[str, ...]:
+        """Roles whose digits touch the object (with ``ground``, the ground instead)."""
         g1, g2, _ = self.contacts()
-        role, on_object = self.sim.geom_role, self.sim.object_geoms
-        hits = np.concatenate([role[g1][on_object[g2]], role[g2][on_object[g1]]])
+        role = self.sim.geom_role
+        other = (role < 0) & ~self.sim.object_geoms if ground else self.sim.object_geoms
+        hits = np.concatenate([role[g1][other[g2]], role[g2][other[g1]]])
         return tuple(r for i, r in enumerate(_ROLES) if np.any(hits == i))
 
     def blocked(self) -> NDArray[np.bool_]:
@@ -430,7 +431,7 @@ def run_trial(
             False, reason, shown, 0.0, 0.0, 0.0, (), (False,) * 6 if gravity else None
         )
     run.close(protocol)
-    digits = run.touching()
+    digits, grounded = run.touching(), run.touching(ground=True)
     rise, slip, rotation = run.lift(protocol)
     held = (
         rise >= protocol.min_rise and slip < protocol.max_slip and rotation < protocol.max_rotation
@@ -440,6 +441,10 @@ def run_trial(
         missed = [role for role in _ROLES if role not in digits]
         if missed:
             reason = f"digit missed: {', '.join(missed)}"
+            # A palm low over a short face closes the tips onto the table first.
+            stalled = [role for role in missed if role in grounded]
+            if stalled:
+                reason += f" (stalled on the ground: {', '.join(stalled)})"
         elif rise < protocol.min_rise:
             reason = f"dropped: rose {rise * 1e3:.0f} mm"
         else:
