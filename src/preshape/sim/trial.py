@@ -101,8 +101,9 @@ class TrialResult:
     motion of the object relative to the palm during lift and hold; ``rise`` m, how far the
     object rose; ``digits`` the roles touching the object after the squeeze; ``reason`` why it
     failed (``""`` when held): ``penetration at start``, ``digit missed``, ``dropped`` or
-    ``slipped``, with details (a missed digit that stalled on the ground says so); ``gravity`` the gravity test, held or not per direction of
-    :data:`GRAVITY_DIRECTIONS` (None when not run).
+    ``slipped``, with details (a missed digit that stalled on the ground says so);
+    ``gravity`` the gravity test, held or not per direction of :data:`GRAVITY_DIRECTIONS`
+    (None when not run).
     """
 
     held: bool
