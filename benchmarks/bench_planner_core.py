@@ -20,7 +20,7 @@ from preshape.segmentation import segment
 from preshape.sensing.fusion import fuse
 from preshape.sensing.objects import random_convex
 from preshape.sensing.scan import PointCloud
-from preshape.sensing.scenes import scan_scene, scene_names, scene_object
+from preshape.sensing.scenes import scan_scene, scene_names
 from preshape.sensing.striper import scan_object
 from timing import median_cpu_seconds, median_seconds, report
 
@@ -28,8 +28,6 @@ _REPEAT = 7
 #: Half-spaces of the random convex polyhedra of the growth series, and their seed.
 _PLANES = (8, 10, 12, 14, 16, 18, 20, 24)
 _SEED = 1
-#: Pixel (m) at which the cuboid scene's two views are at most 100 x 100.
-_COARSE_PIXEL = 1.7e-3
 
 
 def _core(features: Sequence[FeatureLike], cloud: PointCloud, task: str) -> Callable[[], object]:
@@ -83,14 +81,6 @@ def main() -> None:
             f"plan {scene} lateral: two views to ranked grasps",
             lambda scans=scans: plan(scans, task="lateral"),
         )
-    # The case: two views of at most 100 x 100 pixels (the cuboid at 1 mm pixels is
-    # larger, so its pixels are made coarser until its views fit).
-    scans = scan_object(scene_object("cuboid"), pixel=_COARSE_PIXEL)
-    pixels = " + ".join(f"{v.shape[0]}x{v.shape[1]}" for v in scans.views)
-    _both(
-        f"plan cuboid lateral: two views ({pixels} px) to ranked grasps",
-        lambda: plan(scans, task="lateral"),
-    )
     growth()
 
 
