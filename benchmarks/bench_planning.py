@@ -20,7 +20,6 @@ if hasattr(os, "sched_setaffinity"):
     os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -36,6 +35,7 @@ from preshape.sensing.readers import read_input  # noqa: E402
 from preshape.sensing.scan import ScanSet  # noqa: E402
 from preshape.sensing.scenes import scan_scene, scene_names  # noqa: E402
 from preshape.sensing.striper import scan_mesh, scan_object  # noqa: E402
+from preshape.sim.objects import read_manifest  # noqa: E402
 from timing import median_seconds, report  # noqa: E402
 
 TASKS = ("precision", "lateral", "manipulation")
@@ -108,10 +108,11 @@ def bench_growth() -> None:
 
 
 def bench_ycb(folder: Path | None, limit: int | None) -> None:
-    if folder is None or not (folder / "manifest.json").is_file():
+    entries = None if folder is None else read_manifest(folder)
+    if entries is None:
         print("\nYCB objects: skipped (no shared/objects/ycb/manifest.json; pass --ycb DIR)")
         return
-    entries = json.loads((folder / "manifest.json").read_text())["objects"][:limit]
+    entries = entries[:limit]
     found = dict.fromkeys(TASKS, 0)
     start = time.perf_counter()
     print(f"\nYCB objects in {folder}: {len(entries)}, paper hand, ±10 mm wrist error")
