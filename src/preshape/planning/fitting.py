@@ -232,6 +232,7 @@ def fit_preshape(
     options: PlanOptions,
     within: tuple[float, float] | None = None,
     lift: float = 0.0,
+    sweep: float = 0.0,
     thumb_at: float | None = None,
 ) -> Fit:
     """Steps 2-7 for ``gset``: the aperture plane, wrist pose and preshape joints.
@@ -239,8 +240,10 @@ def fit_preshape(
     ``within`` (low, high) m, when given, narrows the heights step 4 chooses from to that
     interval of the feasible range (the planner's other heights when the first one fails).
     Otherwise step 4 keeps, where the range allows, to heights at which the tips, ``lift``
-    (m, the wrist's vertical error) lower, clear :func:`support_height` by
-    ``ground_clearance``: lower down a low palm lands them on the table or the base.
+    (m, the wrist's vertical error) lower, clear by ``ground_clearance`` the
+    :func:`support_height` within their radius and ``sweep`` (m, the wrist's horizontal
+    error) of the features: lower down a low palm lands them on the table or the
+    base.
     ``thumb_at``, when given, puts the thumb's contact at that fraction (0 to 1) of the way
     along its cut curve instead of step 5's choice among the central cut points (the
     planner's other thumb contacts when no set grasps otherwise); steps 6 and 7 follow.
@@ -260,10 +263,11 @@ def fit_preshape(
     above = -math.inf
     if within is not None:
         low, high = max(low, within[0]), min(high, within[1])
-    elif lift > 0:
+    elif lift > 0 or sweep > 0:
         tip = float(hand.tip_radii.max())
-        # The tips sweep beside the features within their radius and the wrist's error.
-        support = support_height(members, obstacles, options=options, reach=tip + lift)
+        # The tips pass beside the features within their radius and the wrist's horizontal
+        # error.
+        support = support_height(members, obstacles, options=options, reach=tip + sweep)
         above = support + tip + options.ground_clearance + lift
     floor, first = low, math.nan
     for _ in range(3):

@@ -444,6 +444,7 @@ def _plan_at(
         options=options,
         within=within,
         lift=error[2] if lift else 0.0,
+        sweep=max(error[0], error[1]) if lift else 0.0,
         thumb_at=thumb_at,
     )
     if not fit:
