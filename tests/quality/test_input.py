@@ -91,3 +91,5 @@ def test_contact_generators_are_the_friction_cone_edges_about_the_centroid() -> 
     assert (planar.shape, scale) == ((2, 2, 3), 0.1)
     with pytest.raises(QualityError, match="torsional_mu must be"):
         contact_generators(points, normals, mu=0.5, torsional_mu=-1.0, planar=False, **options)
+    with pytest.raises(QualityError, match=r"torsional_mu 0\.001 needs 6-D wrenches"):
+        contact_generators(points, normals, mu=0.5, torsional_mu=0.001, planar=True, **options)

@@ -338,14 +338,21 @@ def contact_generators(
     and the characteristic length (metres) their torques were divided by.
 
     ``points`` (N, 3) metres and outward ``normals`` (N, 3) as :func:`validate_contacts`
-    takes them; ``mu`` and ``torsional_mu`` (metres) finite and >= 0; ``reference`` and
-    ``length`` as :func:`reference_and_length` takes them; ``planar``: wrenches in the
-    contacts' best-fit plane, else 6-D.
+    takes them; ``mu`` (dimensionless) and ``torsional_mu`` (metres) finite and >= 0,
+    ``torsional_mu`` only with 6-D wrenches; ``reference`` and ``length`` as
+    :func:`reference_and_length` takes them; ``planar``: wrenches in the contacts' best-fit
+    plane, else 6-D.
     """
     p, n = validate_contacts(points, normals)
     mu = check_coefficient(mu, "mu")
     if torsional_mu is not None:
         torsional_mu = check_coefficient(torsional_mu, "torsional_mu")
+        if planar:
+            # A planar wrench has no torque about the normals for torsional edges to add.
+            raise QualityError(
+                f"torsional_mu {torsional_mu!r} needs 6-D wrenches: expected None with "
+                "planar=True, or planar=False"
+            )
     ref, scale = reference_and_length(p, reference=reference, length=length)
     plane = best_plane(p, n)[0] if planar else None
     wrenches = contact_wrenches(
