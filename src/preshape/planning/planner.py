@@ -206,10 +206,12 @@ def plan_features(
             f"{span * 1e3:.0f} mm hand {the_hand.name!r} can span; accepted: objects up to "
             f"{span * 1e3:.0f} mm"
         )
-    top, lowest = (
-        float(np.max(scene.points[:, 2])),
-        lowest_plane(the_hand, ground_z=ground_z, options=opts),
-    )
+    # The object's top from every point given: voxel thinning may drop the highest.
+    given = [np.asarray(f.points, dtype=np.float64)[:, 2] for f in features]
+    if obstacles is not None:
+        given.append(np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)[:, 2])
+    top = float(np.max(np.concatenate(given), initial=-np.inf))
+    lowest = lowest_plane(the_hand, ground_z=ground_z, options=opts)
     if top < lowest - opts.slab:
         raise TooLowError(
             f"the object is {(top - ground_z) * 1e3:.1f} mm tall, lower than the "
