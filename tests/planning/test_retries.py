@@ -190,6 +190,12 @@ def test_a_wedge_is_grasped_with_the_thumb_off_step_5s_contacts(exact: Exact) ->
     assert failed[grasp.grasping_set] in note
     step4 = float(note.split("step 4's aperture plane at ")[1].split(" mm")[0]) * 1e-3
     assert grasp.aperture_plane_z == pytest.approx(step4, abs=0.5 * central.height_step + 1e-4)
+    # The note gives the height the thumb's grasp was found at and only what was tried:
+    # these options try no other heights or abductions.
+    assert f"the aperture plane at {grasp.aperture_plane_z * 1e3:.1f} mm:" in note
+    assert "other heights" not in note
+    assert "abductions" not in note
+    assert "step 4 without the wrist's vertical error" in note
     # The thumb is off the middle of the slope (y = 0), on the slope's plane.
     slope = next(f for f in features if f.id == grasp.grasping_set.thumb)
     thumb = next(c for c in grasp.contacts if c.digit == "thumb")

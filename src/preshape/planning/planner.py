@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import NamedTuple
@@ -234,22 +234,23 @@ def plan_features(
         # Only an object no set grasps where steps 4 and 6 put the aperture is tried again:
         # at other heights, then, if none grasps there either, at the middle of the range
         # and with other abductions.
-        for heights in (True, False):
-            if any(isinstance(result, Grasp) for result in results):
-                break
-            results = [
-                first
-                if isinstance(first, Grasp)
-                else _retry_set(gset, first, h, d, context, heights=heights)
-                for gset, (first, h, d) in zip(sets, firsts, strict=True)
-            ]
-        # Step 5's thumb contacts are central on the thumb's cut curve; where none of them
-        # grasps anywhere, contacts from end to end are tried.
         if not any(isinstance(result, Grasp) for result in results):
-            results = [
-                first if isinstance(first, Grasp) else _retry_thumb(gset, first, h, context)
-                for gset, (first, h, _) in zip(sets, firsts, strict=True)
+            failed = [
+                (gset, reason, h, d)
+                for gset, (reason, h, d) in zip(sets, firsts, strict=True)
+                if isinstance(reason, str)
             ]
+            for heights in (True, False):
+                results = [
+                    _retry_set(gset, reason, h, d, context, heights=heights)
+                    for gset, reason, h, d in failed
+                ]
+                if any(isinstance(result, Grasp) for result in results):
+                    break
+            else:
+                # Step 5's thumb contacts are central on the thumb's cut curve; where none
+                # of them grasps anywhere, contacts from end to end are tried.
+                results = [_retry_thumb(gset, reason, h, context) for gset, reason, h, _ in failed]
         for gset, result in zip(sets, results, strict=True):
             if isinstance(result, Grasp):
                 grasps.append(result)
@@ -311,6 +312,37 @@ def opposed_heights(
     return nearest_first(good, first)
 
 
+class _Try(NamedTuple):
+    """One retry of a set: the aperture plane within half a height step of ``height`` (m),
+    with ``options`` and the thumb's contact ``thumb_at`` (None: step 5's)."""
+
+    height: float
+    options: PlanOptions
+    thumb_at: float | None = None
+
+
+def _first_grasp(
+    gset: GraspingSet, context: _Context, tries: Iterable[_Try]
+) -> tuple[Grasp, _Try] | None:
+    """The grasp of the first of ``tries`` that grasps ``gset`` and whose expanded preshape
+    clears the ground by ``ground_clearance`` more than the box's half-height, with that
+    try; None where none does. A retried height may be nearer the ground than step 4's:
+    there the grasp must clear the ground even with the palm the box's half-height low."""
+    hand, scene, error, options = context.hand, context.scene, context.error, context.options
+    half = 0.5 * options.height_step
+    ground_need = options.ground_clearance + error[2]
+    for attempt in tries:
+        result, _, _ = _plan_at(
+            gset,
+            context._replace(options=attempt.options),
+            within=(attempt.height - half, attempt.height + half),
+            thumb_at=attempt.thumb_at,
+        )
+        if isinstance(result, Grasp) and _ground_gap(result, hand, scene) >= ground_need:
+            return result, attempt
+    return None
+
+
 def _retry_set(
     gset: GraspingSet,
     first: str,
@@ -335,18 +367,14 @@ def _retry_set(
     if math.isnan(height):
         return first
     features, hand, _, _, scene, error, options = context
-    half = 0.5 * options.height_step
-    # A retried height may be nearer the ground than step 4's: there the grasp's
-    # expanded preshape must clear the ground even with the palm the box's half-height low.
-    ground_need = options.ground_clearance + error[2]
     note = (
         f"; step 4's aperture plane at {height * 1e3:.1f} mm with step 6's abduction "
         f"gave no grasp ({first})"
     )
-    tries: list[tuple[tuple[float, float], PlanOptions]] = []
+    tries: list[_Try] = []
     if heights:
         tries = [
-            ((h - half, h + half), options)
+            _Try(h, options)
             for h in opposed_heights(gset, features, hand, height, scene.ground_z, options)
         ]
     elif error[2] > 0:
@@ -362,21 +390,18 @@ def _retry_set(
         # Where step 6 found no aperture at all, from the fingers held parallel outwards.
         fitted = 0.0 if math.isnan(abduction) else abduction
         tries += [
-            ((height - half, height + half), replace(options, fixed_abduction=float(d)))
+            _Try(height, replace(options, fixed_abduction=float(d)))
             for d in nearest_first(grid, fitted)
             if math.isnan(abduction) or abs(d - abduction) >= step
         ]
-    for within, opts in tries:
-        result, _, _ = _plan_at(gset, context._replace(options=opts), within=within)
-        if isinstance(result, Grasp) and _ground_gap(result, hand, scene) >= ground_need:
-            return _noted(result, note)
-    return first
+    found = _first_grasp(gset, context, tries)
+    return first if found is None else _noted(found[0], note)
 
 
 def _retry_thumb(gset: GraspingSet, first: str, height: float, context: _Context) -> Grasp | str:
     """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m; NaN
-    where no height cuts its features), nor at the other heights and abductions, with the
-    thumb's contact elsewhere on its cut curve; or ``first``.
+    where no height cuts its features), nor in :func:`_retry_set`'s tries, with the thumb's
+    contact elsewhere on its cut curve; or ``first``.
 
     Step 5 takes the thumb's contact among the central points of its cut curve, yet under
     the wrist error box a contact nearer one end can be the one every corner still meets
@@ -384,28 +409,39 @@ def _retry_thumb(gset: GraspingSet, first: str, height: float, context: _Context
     ``other_thumb_contacts`` contacts spread from end to end are tried at step 4's height,
     then at the ``thumb_heights`` other heights nearest it; the first grasp whose expanded
     preshape also clears the ground with the palm the box's half-height low is taken, its
-    note saying where the thumb was put and why.
+    note saying where the thumb was put, at what height, and what was tried before.
     """
     features, hand, _, _, scene, error, options = context
     if math.isnan(height) or options.other_thumb_contacts == 0:
         return first
-    half = 0.5 * options.height_step
-    ground_need = options.ground_clearance + error[2]
     fractions = nearest_first(np.linspace(0.0, 1.0, options.other_thumb_contacts), 0.5)
     others = opposed_heights(gset, features, hand, height, scene.ground_z, options)
-    for h in (height, *others[: options.thumb_heights]):
-        for fraction in fractions:
-            result, _, _ = _plan_at(
-                gset, context, within=(h - half, h + half), thumb_at=float(fraction)
-            )
-            if isinstance(result, Grasp) and _ground_gap(result, hand, scene) >= ground_need:
-                return _noted(
-                    result,
-                    f"; the thumb's contact {fraction:.0%} of the way along its cut curve: "
-                    f"step 5's contacts gave no grasp at step 4's aperture plane at "
-                    f"{height * 1e3:.1f} mm, other heights or abductions ({first})",
-                )
-    return first
+    found = _first_grasp(
+        gset,
+        context,
+        (
+            _Try(float(h), options, float(fraction))
+            for h in (height, *others[: options.thumb_heights])
+            for fraction in fractions
+        ),
+    )
+    if found is None:
+        return first
+    grasp, attempt = found
+    assert attempt.thumb_at is not None  # every try here places the thumb
+    # What _retry_set tried before: only what these options let it.
+    tried = [f"{len(others)} other heights"] if len(others) else []
+    if error[2] > 0:
+        tried.append("step 4 without the wrist's vertical error")
+    if options.fixed_abduction is None and options.other_abductions > 0:
+        tried.append("other abductions")
+    before = "".join(f", {t}" for t in tried)
+    return _noted(
+        grasp,
+        f"; the thumb's contact {attempt.thumb_at:.0%} of the way along its cut curve, the "
+        f"aperture plane at {grasp.aperture_plane_z * 1e3:.1f} mm: step 5's contacts gave no "
+        f"grasp at step 4's aperture plane at {height * 1e3:.1f} mm{before} ({first})",
+    )
 
 
 def _noted(grasp: Grasp, note: str) -> Grasp:
