@@ -23,6 +23,7 @@ from preshape.planning import (
     read_plan,
     validate_plan,
     write_plan,
+    write_plan_data,
 )
 from preshape.planning.planner import HOOK_REASON
 from preshape.sensing.fusion import fuse
@@ -242,6 +243,10 @@ def test_plan_file_round_trip_and_schema_errors_name_the_field(tmp_path: Path) -
     broken["schema"] = "preshape.plan/2"
     with pytest.raises(PlanningError, match=r"plan\.schema"):
         validate_plan(broken)
+    # A bad plan file is not written either.
+    with pytest.raises(PlanningError, match=r"plan\.schema"):
+        write_plan_data(tmp_path / "broken.json", broken)
+    assert not (tmp_path / "broken.json").exists()
     (tmp_path / "bad.json").write_text("{not json")
     with pytest.raises(PlanningError, match="not valid JSON"):
         read_plan(tmp_path / "bad.json")

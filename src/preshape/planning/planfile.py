@@ -188,7 +188,10 @@ def write_plan(path: str | Path, plan: Plan) -> None:
 
 
 def write_plan_data(path: str | Path, data: Mapping[str, Any]) -> None:
-    """Write ``data``, a plan file's content as :func:`plan_to_dict` gives it, at ``path``."""
+    """Write ``data``, a plan file's content as :func:`plan_to_dict` gives it, at ``path``;
+    content :func:`read_plan` would refuse raises :class:`PlanningError` naming the first bad
+    field, and nothing is written."""
+    validate_plan(data)
     try:
         Path(path).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
     except OSError as error:
