@@ -105,7 +105,7 @@ def test_a_dominant_lever_arm_orders_the_grasps_by_it_and_a_weak_one_keeps_the_p
 def test_a_centre_scale_must_be_a_positive_length() -> None:
     from preshape.errors import PlanningError
 
-    with pytest.raises(PlanningError, match="centre_scale"):
+    with pytest.raises(PlanningError, match=r"centre_scale: expected a positive .*, got 0\.0"):
         PlanOptions(centre_scale=0.0)
 
 

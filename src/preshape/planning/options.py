@@ -28,8 +28,9 @@ class PlanOptions:
             height when no grasp passes with step 6's (0: none); not with
             ``fixed_abduction``.
         other_thumb_contacts: thumb contacts, evenly spread along the thumb's cut curve from
-            end to end, tried at step 4's height and at each of the other heights when no set
-            grasps with step 5's contacts at any height or abduction tried (0: none).
+            end to end, tried at step 4's height and at the ``thumb_heights`` other heights
+            nearest it when no set grasps with step 5's contacts at any height or abduction
+            tried (0: none).
         thumb_heights: how many of the other heights, the nearest step 4's, the other thumb
             contacts are tried at besides step 4's own.
         hit_width: a projected closure line meets a feature where a cut point lies within this
@@ -124,5 +125,8 @@ class PlanOptions:
                 f"{self.trajectory_samples!r}"
             )
         for name in ("slab", "height_step", "hit_width", "voxel", "position_range", "centre_scale"):
-            if getattr(self, name) <= 0:
-                raise PlanningError(f"option {name}: expected a positive length in metres")
+            value = getattr(self, name)
+            if value <= 0:
+                raise PlanningError(
+                    f"option {name}: expected a positive length in metres, got {value!r}"
+                )
