@@ -77,7 +77,14 @@ def test_the_manifest_gives_mass_and_collision_mesh(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("text", "message"),
-    [("{not json", "cannot be read"), ('{"objects": [{"collision": "c.stl"}]}', "must be")],
+    [
+        ("{not json", "cannot be read"),
+        ('{"objects": {"mesh": "mesh.stl"}}', "must be"),
+        (
+            '{"objects": [{"mesh": "mesh.stl"}, {"collision": "c.stl"}]}',
+            r"must be .*: objects\[1\] is \{'collision': 'c\.stl'\}",
+        ),
+    ],
 )
 def test_a_broken_manifest_beside_the_mesh_is_refused(
     tmp_path: Path, text: str, message: str

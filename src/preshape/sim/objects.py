@@ -139,12 +139,13 @@ def read_manifest(folder: Path) -> list[dict[str, Any]] | None:
     except (OSError, json.JSONDecodeError) as error:
         raise SimError(f"manifest {str(path)!r} cannot be read: {error}") from None
     entries = data.get("objects") if isinstance(data, dict) else None
-    if not isinstance(entries, list) or not all(
-        isinstance(e, dict) and "mesh" in e for e in entries
-    ):
+    shape = '{"objects": [{"mesh": PATH, "collision": PATH, "mass_kg": KG}, ...]}'
+    if not isinstance(entries, list):
+        raise SimError(f"manifest {str(path)!r} must be {shape}")
+    bad = [i for i, e in enumerate(entries) if not (isinstance(e, dict) and "mesh" in e)]
+    if bad:
         raise SimError(
-            f'manifest {str(path)!r} must be {{"objects": [{{"mesh": PATH, "collision": PATH, '
-            '"mass_kg": KG}, ...]}}'
+            f"manifest {str(path)!r} must be {shape}: objects[{bad[0]}] is {entries[bad[0]]!r}"
         )
     return entries
 
