@@ -86,20 +86,20 @@ class TrajectoryOutcome:
         (NaN otherwise) or the function that measures it."""
         actual = np.full(3, np.nan) if actual is None else actual
         return cls(
-            kind,
-            False,
-            reason,
-            math.nan,
-            math.nan,
-            actual,
-            _total(actual),
-            None,
-            None,
-            None,
-            None,
-            (),
-            None,
-            pending,
+            kind=kind,
+            accepted=False,
+            reason=reason,
+            opening=math.nan,
+            clearance=math.nan,
+            actual=actual,
+            actual_total=_total(actual),
+            expanded=None,
+            grasp=None,
+            contacts=None,
+            normals=None,
+            links=(),
+            travel_left=None,
+            pending=pending,
         )
 
     def measured(self) -> TrajectoryOutcome:
@@ -232,11 +232,6 @@ def try_trajectory(
             obj[left], ground[left] = gaps(amount[left])
         return -1, obj, ground
 
-    def rejected(
-        reason: str, actual: FloatArray = nan3, pending: Callable[[], FloatArray] | None = None
-    ) -> TrajectoryOutcome:
-        return TrajectoryOutcome.rejection(kind, reason, actual=actual, pending=pending)
-
     roles = hand.role_indices
 
     def close_at_plan(path: Trajectory) -> tuple[Sweep, FloatArray]:
@@ -254,7 +249,9 @@ def try_trajectory(
         return reach, np.array([travel[roles[r]] for r in ROLES])
 
     if options.trajectory is not None and kind.value != options.trajectory:
-        return rejected(f"not tried: the trajectory is fixed to {options.trajectory}")
+        return TrajectoryOutcome.rejection(
+            kind, f"not tried: the trajectory is fixed to {options.trajectory}"
+        )
 
     amounts = np.linspace(0.0, open_max, _OPEN_SAMPLES)
     first, obj, ground = first_clear(amounts)
@@ -269,7 +266,8 @@ def try_trajectory(
             return nan3 if np.any(np.isin(reach.feature[0], (NOTHING, GROUND))) else actual
 
         j = int(np.flatnonzero(moving)[np.argmin(q0[0, moving] - hand.lower[moving])])
-        return rejected(
+        return TrajectoryOutcome.rejection(
+            kind,
             f"its {hand.joint_names[j]} joint is at {math.degrees(q0[0, j]):.0f} deg in the "
             f"preshape, near its limit ({math.degrees(hand.lower[j]):.0f} deg): opening along it "
             f"leaves at most {obj[worst] * 1e3:.1f} mm to the object and "
@@ -308,7 +306,7 @@ def try_trajectory(
             if gap <= options.contact_tolerance:
                 miss = None
         if miss is not None:
-            return rejected(f"at the planned wrist pose the {role} {miss}")
+            return TrajectoryOutcome.rejection(kind, f"at the planned wrist pose the {role} {miss}")
     # Under wrist error a trajectory must still meet the object (the paper: "intersect the
     # object over the error range of wrist positions"), wherever on it.
     erred = meets_object(
@@ -323,10 +321,11 @@ def try_trajectory(
         for role in ROLES:
             if not erred[p, roles[role]]:
                 shown = ", ".join(f"{v * 1e3:+.0f}" for v in offset)
-                return rejected(
+                return TrajectoryOutcome.rejection(
+                    kind,
                     f"under a wrist error of ({shown}) mm (palm x, y, z) the {role} reaches its "
                     f"{_limit_name(hand, kind, expanded)} without meeting the object",
-                    per_role,
+                    actual=per_role,
                 )
     grasp = closing.joints(lam)
     order = [roles[r] for r in ROLES]
@@ -337,7 +336,7 @@ def try_trajectory(
         opening=opening,
         clearance=clearance,
         actual=per_role,
-        actual_total=float(np.sqrt(np.sum(per_role**2))),
+        actual_total=_total(per_role),
         expanded=expanded,
         grasp=grasp,
         contacts=nominal.point[0, order],
