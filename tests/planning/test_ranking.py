@@ -83,12 +83,23 @@ def _offsets(result: Plan) -> list[float]:
     return [centre_offset(np.array([c.point for c in g.contacts]), cloud) for g in result.grasps]
 
 
-def test_the_score_adds_the_lever_arm_per_centre_scale() -> None:
-    result = _cuboid(OPTIONS.centre_scale)
-    assert len(result.grasps) >= 2
-    for grasp, offset in zip(result.grasps, _offsets(result), strict=True):
-        base = grasp.task_deviation / OPTIONS.deviation_scale + grasp.quality.min_friction
-        assert grasp.score == pytest.approx(base + offset / OPTIONS.centre_scale, abs=1e-6)
+def test_of_two_sets_the_one_whose_axis_passes_nearer_the_centroid_ranks_first() -> None:
+    # The cuboid's two DISTAL sets, the thumb on one face or on the opposite one, are all
+    # but equal by friction and deviation; the lever arm about the grasp axis puts the one
+    # nearer the centroid first, and without it (a huge centre_scale) the other one wins.
+    def distal(result: Plan) -> list[tuple[Any, float]]:
+        return [
+            (g.grasping_set, offset)
+            for g, offset in zip(result.grasps, _offsets(result), strict=True)
+            if g.strategy.name == "Precision-Distal"
+        ]
+
+    ranked = distal(_cuboid(OPTIONS.centre_scale))
+    assert len(ranked) == 2
+    (nearer, nearer_offset), (farther, farther_offset) = ranked
+    assert nearer != farther
+    assert nearer_offset < farther_offset
+    assert [gset for gset, _ in distal(_cuboid(1e3))] == [farther, nearer]
 
 
 def test_a_dominant_lever_arm_orders_the_grasps_by_it_and_a_weak_one_keeps_the_papers() -> None:
@@ -121,7 +132,8 @@ def test_only_an_up_facing_part_beside_the_features_is_a_support(
     scene = obstacles_from(features, voxel=OPTIONS.voxel)
     side = next(f for f in features if f.kind == "cylinder" and np.min(f.points[:, 2]) > 0.015)
     assert support_height([side], scene, options=OPTIONS, reach=0.018) == 0.0
-    # Reaching everywhere, the block's top counts, as it did before the tips' band.
+    # Reaching everywhere, the block's top counts: it faces up and lies below the post's
+    # lowest point, so only the reach keeps it out.
     assert support_height([side], scene, options=OPTIONS, reach=1.0) == pytest.approx(
         0.018, abs=2e-4
     )
