@@ -2,6 +2,7 @@
 another, chosen trajectory."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -10,21 +11,9 @@ from preshape.planning.closure import TrajectoryOutcome, choose_trajectory
 
 
 def _accepted(kind: TrajectoryKind, actual: np.ndarray) -> TrajectoryOutcome:
-    return TrajectoryOutcome(
-        kind=kind,
-        accepted=True,
-        reason="",
-        opening=0.0,
-        clearance=0.0,
-        actual=actual,
-        actual_total=float(np.sqrt(np.sum(actual**2))),
-        expanded=None,
-        grasp=None,
-        contacts=None,
-        normals=None,
-        links=(),
-        travel_left=None,
-    )
+    # An accepted outcome with nothing but its closure: a rejection of it, accepted.
+    rejected = TrajectoryOutcome.rejection(kind, "", actual=actual)
+    return replace(rejected, accepted=True, opening=0.0, clearance=0.0)
 
 
 REASON = "its proximal joint is near its limit"
