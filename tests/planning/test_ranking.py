@@ -12,11 +12,13 @@ from hypothesis import strategies as st
 
 from preshape import Prepared, plan, prepare
 from preshape.errors import TooLowError
-from preshape.hand import load_hand
-from preshape.planning import Plan, PlanOptions, plan_features
+from preshape.hand import Preshape, load_hand
+from preshape.planning import GraspingSet, Plan, PlanOptions, plan_features
 from preshape.planning.collision import obstacles_from
-from preshape.planning.fitting import lowest_plane, support_height
+from preshape.planning.fitting import fit_preshape, lowest_plane, support_height
 from preshape.planning.planner import centre_offset
+from preshape.planning.preshapes import preshape_table
+from preshape.planning.sets import PreparedFeature
 from preshape.sensing.objects import ProceduralObject, composite, cuboid, cylinder
 
 OPTIONS = PlanOptions()
@@ -152,3 +154,31 @@ def test_an_object_below_the_lowest_aperture_plane_is_refused(
     # Taller than the slab's reach from the lowest plane, it is planned (whatever comes of it).
     result = plan_features(exact(cuboid((0.06, 0.04, 0.012))), task="precision")
     assert result.task.value == "precision"
+
+
+def test_the_tips_band_beside_the_features_is_the_wrists_horizontal_error_wide(
+    exact: Callable[..., list[Any]],
+) -> None:
+    # A post on a thin stem, and beside it a block whose top (18 mm) is under the post's
+    # lowest point (20 mm), 23 mm from the post's side: within the 8 mm tips and a 30 mm
+    # horizontal wrist error, beyond the tips and a 10 mm one.
+    stem = cylinder(0.006, 0.021)
+    post = _placed(cylinder(0.012, 0.03), z=0.02)
+    block = _placed(cuboid((0.03, 0.03, 0.018)), x=0.05)
+    features = exact(composite([stem, post, block], name="post-and-block"))
+    scene = obstacles_from(features, voxel=OPTIONS.voxel)
+    by_id = {f.id: PreparedFeature(f) for f in features}
+    side = next(f for f in features if f.kind == "cylinder" and np.min(f.points[:, 2]) > 0.015)
+    gset = GraspingSet(side.id, side.id, side.id)
+    table = preshape_table(load_hand("paper"), Preshape.PRECISION, grid=101)
+
+    def height(sweep: float) -> float:
+        fit = fit_preshape(
+            gset, by_id, load_hand("paper"), table, scene, options=OPTIONS, lift=0.01, sweep=sweep
+        )
+        assert fit
+        return fit.height
+
+    # On the block the tips, 10 mm low, need the plane 18 + 8 + 2 + 10 = 38 mm up.
+    assert height(0.03) >= 0.038 - 1e-9
+    assert height(0.01) < 0.038
