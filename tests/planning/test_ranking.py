@@ -122,17 +122,24 @@ def test_a_centre_scale_must_be_a_positive_length() -> None:
         PlanOptions(centre_scale=0.0)
 
 
-def test_only_an_up_facing_part_beside_the_features_is_a_support(
-    exact: Callable[..., list[Any]],
-) -> None:
-    # A post on a thin stem, and 100 mm away a block whose top (18 mm) is under the post's
-    # lowest point (20 mm) but nowhere near the tips' way to it.
+def _post_and_block(exact: Callable[..., list[Any]], *, block_x: float) -> tuple[Any, Any, Any]:
+    """The features of a 30 mm post on a thin stem and, ``block_x`` (m) from its axis, a
+    block whose top (18 mm) is under the post's lowest point (20 mm); their obstacles; and
+    the post's side."""
     stem = cylinder(0.006, 0.021)
     post = _placed(cylinder(0.012, 0.03), z=0.02)
-    block = _placed(cuboid((0.03, 0.03, 0.018)), x=0.1)
+    block = _placed(cuboid((0.03, 0.03, 0.018)), x=block_x)
     features = exact(composite([stem, post, block], name="post-and-block"))
     scene = obstacles_from(features, voxel=OPTIONS.voxel)
     side = next(f for f in features if f.kind == "cylinder" and np.min(f.points[:, 2]) > 0.015)
+    return features, scene, side
+
+
+def test_only_an_up_facing_part_beside_the_features_is_a_support(
+    exact: Callable[..., list[Any]],
+) -> None:
+    # 100 mm away the block's top is nowhere near the tips' way to the post.
+    _, scene, side = _post_and_block(exact, block_x=0.1)
     assert support_height([side], scene, options=OPTIONS, reach=0.018) == 0.0
     # Reaching everywhere, the block's top counts: it faces up and lies below the post's
     # lowest point, so only the reach keeps it out.
@@ -159,16 +166,10 @@ def test_an_object_below_the_lowest_aperture_plane_is_refused(
 def test_the_tips_band_beside_the_features_is_the_wrists_horizontal_error_wide(
     exact: Callable[..., list[Any]],
 ) -> None:
-    # A post on a thin stem, and beside it a block whose top (18 mm) is under the post's
-    # lowest point (20 mm), 23 mm from the post's side: within the 8 mm tips and a 30 mm
+    # The block's top 23 mm from the post's side: within the 8 mm tips and a 30 mm
     # horizontal wrist error, beyond the tips and a 10 mm one.
-    stem = cylinder(0.006, 0.021)
-    post = _placed(cylinder(0.012, 0.03), z=0.02)
-    block = _placed(cuboid((0.03, 0.03, 0.018)), x=0.05)
-    features = exact(composite([stem, post, block], name="post-and-block"))
-    scene = obstacles_from(features, voxel=OPTIONS.voxel)
+    features, scene, side = _post_and_block(exact, block_x=0.05)
     by_id = {f.id: PreparedFeature(f) for f in features}
-    side = next(f for f in features if f.kind == "cylinder" and np.min(f.points[:, 2]) > 0.015)
     gset = GraspingSet(side.id, side.id, side.id)
     table = preshape_table(load_hand("paper"), Preshape.PRECISION, grid=101)
 
