@@ -158,6 +158,14 @@ def test_an_object_below_the_lowest_aperture_plane_is_refused(
     flat = exact(cuboid((0.06, 0.04, 0.007)))
     with pytest.raises(TooLowError, match=r"7\.\d mm tall.*10\.0 mm aperture plane.*8\.5 mm tall"):
         plan_features(flat, task="precision")
+    # A point given 8.7 mm up makes it tall enough, though it shares its 3 mm thinning cube
+    # with a top point of the features, which wins the cube.
+    points = np.vstack([f.points for f in flat])
+    high = points[np.argmax(points[:, 2])] * [1.0, 1.0, 0.0] + [0.0, 0.0, 0.0087]
+    planned = plan_features(
+        flat, task="precision", obstacles=high[None], obstacle_normals=[[0.0, 0.0, 1.0]]
+    )
+    assert planned.task.value == "precision"
     # Taller than the slab's reach from the lowest plane, it is planned (whatever comes of it).
     result = plan_features(exact(cuboid((0.06, 0.04, 0.012))), task="precision")
     assert result.task.value == "precision"
