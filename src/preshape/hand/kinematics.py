@@ -137,7 +137,7 @@ def link_capsules(hand: Hand, joints: ArrayLike, abduction: ArrayLike) -> Capsul
         start=points[..., :-1, :],
         end=points[..., 1:, :],
         radius=hand.link_radii,
-        tip_radius=np.array([d.tip_radius for d in hand.digits]),
+        tip_radius=hand.tip_radii,
     )
 
 
@@ -145,7 +145,7 @@ def point_radii(hand: Hand) -> FloatArray:
     """``(n_digits, n_joints + 1)`` m, how far the hand's surface reaches about each point of
     :func:`forward_kinematics`: a joint's link's radius, and at the tip the larger of the
     last link's and the tip sphere's (a capsule's lowest point is at one of its ends)."""
-    tips = np.array([[d.tip_radius] for d in hand.digits])
+    tips = hand.tip_radii[:, None]
     radii: FloatArray = np.concatenate(
         [hand.link_radii, np.maximum(hand.link_radii[:, -1:], tips)], axis=1
     )
