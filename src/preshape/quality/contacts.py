@@ -230,7 +230,7 @@ def _first_tangents(points: FloatArray, normals: FloatArray) -> FloatArray:
 
 
 @lru_cache(maxsize=8)
-def _edge_ring(edges: int) -> FloatArray:
+def edge_ring(edges: int) -> FloatArray:
     """``(cos θ_k, sin θ_k)`` (K, 2) of the cone edges at ``θ_k = 2πk / K``; read-only."""
     angles = 2.0 * np.pi * np.arange(edges) / edges
     ring = np.column_stack([np.cos(angles), np.sin(angles)])
@@ -263,7 +263,7 @@ def contact_wrenches(
         forces = np.stack([inward, e1, cross(normals, e1)], axis=1)
         moments = cross((points - reference)[:, None, :], forces) / length
         axes = np.concatenate([forces, moments], axis=2)  # (N, 3, 6)
-        tangent = _edge_ring(cone_edges) @ axes[:, 1:]  # (N, K, 6)
+        tangent = edge_ring(cone_edges) @ axes[:, 1:]  # (N, K, 6)
         return ContactWrenches(
             axes[:, 0],
             tangent,

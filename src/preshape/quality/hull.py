@@ -38,7 +38,7 @@ from itertools import combinations, permutations
 import numpy as np
 
 from preshape.arrays import read_only
-from preshape.quality.contacts import FloatArray, det3
+from preshape.quality.contacts import FloatArray, det3, edge_ring
 
 #: Margin on the facet parameters (relative to ``α ~ 1``) below which a candidate is a tie.
 FACET_TOL = 1e-9
@@ -199,7 +199,8 @@ def _tables(m: int) -> _Tables:
     empty_sign = np.array([(-1.0) ** (36 - (9 * i + 3) + 15) for i in range(3)])
     theta = 2.0 * np.pi * np.arange(m) / m
     half = np.pi / m
-    ring = np.column_stack([np.cos(theta), np.sin(theta)])
+    # The ring contact_wrenches builds its cone edges from, which the structure check needs.
+    ring = edge_ring(m)
     # A vertex's coefficients (1, z_v) in its contact's basis (o_i − c, U_i), and an edge's
     # 2×2 minors (signed by the row left out): the cross product with (0, z_{v+1} − z_v).
     point = np.column_stack([np.ones(m), ring])
