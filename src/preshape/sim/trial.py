@@ -297,21 +297,24 @@ class _Run:
         name = self.model.geom(int(hand_geom[worst])).name
         return f"penetration at start: {name} {-dist[worst] * 1e3:.1f} mm inside {what}"
 
-    def touching(self, *, ground: bool = False) -> tuple[str, ...]:
-        """Roles whose digits touch the object (with ``ground``, the ground instead)."""
+    def _hits(self, other: NDArray[np.bool_]) -> NDArray[np.int_]:
+        """Roles of the hand geoms in contact with a geom marked in ``other`` (per geom)."""
         g1, g2, _ = self.contacts()
         role = self.sim.geom_role
+        hits: NDArray[np.int_] = np.concatenate([role[g1][other[g2]], role[g2][other[g1]]])
+        return hits
+
+    def touching(self, *, ground: bool = False) -> tuple[str, ...]:
+        """Roles whose digits touch the object (with ``ground``, the ground instead)."""
+        role = self.sim.geom_role
         other = (role < 0) & ~self.sim.object_geoms if ground else self.sim.object_geoms
-        hits = np.concatenate([role[g1][other[g2]], role[g2][other[g1]]])
+        hits = self._hits(other)
         return tuple(r for i, r in enumerate(_ROLES) if np.any(hits == i))
 
     def blocked(self) -> NDArray[np.bool_]:
         """(n_digits,) bool in the hand's digit order: the digit touches the object or the
         ground."""
-        g1, g2, _ = self.contacts()
-        role = self.sim.geom_role
-        hits = np.concatenate([role[g1][role[g2] < 0], role[g2][role[g1] < 0]])
-        touching: NDArray[np.bool_] = np.isin(self.digit_roles, hits)
+        touching: NDArray[np.bool_] = np.isin(self.digit_roles, self._hits(self.sim.geom_role < 0))
         return touching
 
     def close(self, protocol: Protocol) -> None:
