@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 
 from preshape.hand import Preshape, digit_frames, hand_from_dict, hand_to_dict, load_hand
+from preshape.hand.io import _builtin
 from preshape.hand.kinematics import _frames_at
 from preshape.planning import plan_features
 from preshape.planning.planfile import plan_to_dict
-from preshape.planning.planner import _builtin_hand, _hand, hand_span
+from preshape.planning.planner import _hand, hand_span
 from preshape.planning.preshapes import _table, preshape_table
 from preshape.segmentation import segment
 from preshape.sensing.objects import cuboid
@@ -56,7 +57,7 @@ def test_a_reused_preshape_table_is_the_freshly_tabulated_one() -> None:
 def test_plans_with_reused_values_are_the_plans_of_fresh_ones() -> None:
     features = segment(scan_object(cuboid((0.05, 0.04, 0.04)))).features
     # Earlier tests leave the caches warm: the reference plan computes every value afresh.
-    for cached in (_builtin_hand, _table, _frames_at, hand_span):
+    for cached in (_builtin, _table, _frames_at, hand_span):
         cached.cache_clear()
     first = plan_to_dict(plan_features(features, task="lateral", hand="paper"))
     again = plan_to_dict(plan_features(features, task="lateral", hand=load_hand("paper")))

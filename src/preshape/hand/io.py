@@ -9,6 +9,7 @@ and what is accepted.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import tomllib
@@ -35,8 +36,7 @@ def load_hand(name_or_path: str | Path) -> Hand:
     """Load a built-in hand by name (:data:`BUILTIN_HANDS`) or a ``.toml`` / ``.json`` file."""
     text = str(name_or_path)
     if text in BUILTIN_HANDS:
-        source = resources.files("preshape.hand").joinpath("builtin", f"{text}.toml")
-        return hand_from_dict(tomllib.loads(source.read_text(encoding="utf-8")))
+        return _builtin(text)
     path = Path(text)
     if path.suffix not in (".toml", ".json"):
         raise HandError(
@@ -52,6 +52,13 @@ def load_hand(name_or_path: str | Path) -> Hand:
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as error:
         raise HandError(f"hand file {text!r} is not valid {path.suffix[1:]}: {error}") from error
     return hand_from_dict(data)
+
+
+# A built-in hand's file ships with the package and its Hand is read-only: read it once.
+@functools.lru_cache(maxsize=len(BUILTIN_HANDS))
+def _builtin(name: str) -> Hand:
+    source = resources.files("preshape.hand").joinpath("builtin", f"{name}.toml")
+    return hand_from_dict(tomllib.loads(source.read_text(encoding="utf-8")))
 
 
 def hand_from_dict(data: object) -> Hand:

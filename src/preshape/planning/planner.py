@@ -22,7 +22,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from preshape.errors import PlanningError, TooLowError, TooWideError
 from preshape.hand import (
-    BUILTIN_HANDS,
     Hand,
     Preshape,
     Strategy,
@@ -112,13 +111,7 @@ def parse_wrist_error(value: object) -> tuple[float, float, float]:
 def _hand(hand: Hand | str | Path) -> Hand:
     if isinstance(hand, Hand):
         return hand
-    return _builtin_hand(hand) if hand in BUILTIN_HANDS else load_hand(hand)
-
-
-# A built-in hand's file ships with the package and its Hand is read-only: read it once.
-@functools.lru_cache(maxsize=len(BUILTIN_HANDS))
-def _builtin_hand(name: str) -> Hand:
-    return load_hand(name)
+    return load_hand(hand)
 
 
 def _narrowest_width(points: FloatArray) -> float:
@@ -704,6 +697,7 @@ def prepare(
         segmentation=segmented - sensed,
         seconds=time.perf_counter() - start,
         voxel=voxel,
+        scans=data if isinstance(data, ScanSet) else None,
     )
 
 
