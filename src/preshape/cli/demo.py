@@ -15,9 +15,9 @@ import math
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -29,11 +29,8 @@ from preshape.cli.plan import (
 )
 from preshape.hand import digit_frames, load_hand
 from preshape.planning.planfile import rejection
-from preshape.sensing.scenes import scan_scene, scene_names
+from preshape.sensing.scenes import scene_names
 from preshape.viz.plan import format_deviation, plan_hand, range_figure
-
-if TYPE_CHECKING:
-    from preshape.planning import Prepared
 
 #: Default output folder of ``preshape demo``.
 DEFAULT_OUT = "demo-out"
@@ -221,7 +218,7 @@ class DemoRow:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``preshape demo`` and return the exit code."""
-    from preshape.planning import PlanOptions, plan, plan_to_dict
+    from preshape.planning import PlanOptions, plan, plan_to_dict, prepare
 
     out = Path(args.out)
     jobs: list[tuple[str, str, str, PlanOptions | None]] = [
@@ -232,7 +229,10 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     make_folder(out)
     # Each scene is scanned, segmented and fused once for its range figure and all its tasks.
-    prepared = {scene: _prepare_scene(scene, out / f"{scene}-range.png") for scene in SCENES}
+    prepared = {scene: prepare(scene) for scene in SCENES}
+    for scene, ready in prepared.items():
+        assert ready.scans is not None  # a scene is scanned
+        range_figure(ready.scans, out / f"{scene}-range.png", title=scene)
     hand = load_hand("paper")
     for label, scene, task, options in jobs:
         t0 = time.perf_counter()
@@ -250,24 +250,6 @@ def run(args: argparse.Namespace) -> int:
     summary.write_text(summary_markdown(rows))
     print(f"demo: wrote {summary} in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return 0
-
-
-def _prepare_scene(scene: str, figure: Path) -> Prepared:
-    """Scan the built-in ``scene`` once, draw its range data into ``figure`` and prepare the
-    scan for planning, recorded as the scene it is (``kind`` "scene") with its scan's time."""
-    from preshape.planning import prepare
-
-    start = time.perf_counter()
-    scans = scan_scene(scene)
-    scanned = time.perf_counter() - start
-    range_figure(scans, figure, title=scene)
-    prepared = prepare(scans)
-    return replace(
-        prepared,
-        plan_input=replace(prepared.plan_input, kind="scene"),
-        sensing=prepared.sensing + scanned,
-        seconds=prepared.seconds + scanned,
-    )
 
 
 def summary_markdown(rows: Sequence[DemoRow]) -> str:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from preshape.hand import Hand, Preshape, Strategy
 from preshape.planning.sets import FeatureLike, FloatArray, GraspingSet
+from preshape.sensing.scan import ScanSet
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,8 +127,9 @@ class Prepared:
     ``features``, the fused points above the table ``obstacles`` (M, 3) m with their outward
     ``obstacle_normals`` (M, 3), what was planned on (``plan_input``), the seconds its
     ``sensing`` and ``segmentation`` took and all of preparing it took (``seconds``, fusion
-    included), and the fusion's ``voxel`` (m). Planning it for several tasks or options
-    (:func:`preshape.planning.plan`) scans, segments and fuses once."""
+    included), the fusion's ``voxel`` (m), and the range ``scans`` segmented (None for a
+    point cloud). Planning it for several tasks or options (:func:`preshape.planning.plan`)
+    scans, segments and fuses once."""
 
     features: tuple[FeatureLike, ...]
     obstacles: FloatArray
@@ -137,6 +139,7 @@ class Prepared:
     segmentation: float
     seconds: float
     voxel: float
+    scans: ScanSet | None
 
 
 @dataclass(frozen=True, eq=False)
