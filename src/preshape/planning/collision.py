@@ -183,43 +183,34 @@ def _slabs(
     # (both in-plane coordinates of every point at once, as one product); the off-plane test
     # first, as it leaves few points to place in the plane.
     if len(poses) > 1 and np.all(R[:1] == R):
-        # Poses apart by a shift only (the wrist error box): the points' plane coordinates at
-        # every pose are those at the first less the shift's, so one product serves all.
+        # Poses apart by a shift only (the wrist error box): a point can be in a digit's slab
+        # and reach at some pose only if it is within the slab grown by the largest shift
+        # across it, and within the reach grown by the largest shift, at the first pose.
+        # Keep those points alone for the test at every pose.
         shift = (t - t[0]) @ R[0]  # (P, 3), palm frame
-        off_shift = shift @ v.T  # (P, D)
-        # A point can be in a digit's slab and reach at some pose only if it is within the
-        # slab grown by the largest shift across it, and within the reach grown by the
-        # largest shift, at the first pose. Keep those points alone.
+        across = np.abs(shift @ v.T).max(axis=0)  # (D,)
         palm_first = (points - t[0]) @ R[0]  # (N, 3)
         off_first = palm_first @ v.T - np.sum(bases * v, axis=1)  # (N, D)
-        maybe = np.abs(off_first) < widest + reach + np.abs(off_shift).max(axis=0) + 1e-9
+        maybe = np.abs(off_first) < widest + reach + across + 1e-9
         moved = float(np.sqrt(np.max(np.sum(shift * shift, axis=1))))
         far = hand.link_lengths.sum(axis=1) + widest + reach + moved + 1e-9  # (D,)
-        for digit in range(len(bases)):
+        for digit in range(D):
             rel = palm_first - bases[digit]
             x, y, z = rel[:, 0], rel[:, 1], rel[:, 2]
             maybe[:, digit] &= x * x + y * y + z * z <= far[digit] ** 2
         keep = maybe[:, 0]
-        for digit in range(1, len(bases)):
+        for digit in range(1, D):
             keep = keep | maybe[:, digit]
         points, index = points[keep], index[keep]
-        palm_first, off_first = palm_first[keep], off_first[keep]
-        off_all = off_first[None] - off_shift[:, None]  # (P, N, D)
-        flat = np.flatnonzero(np.abs(off_all) < widest + reach)
-        d = flat % D
-        p, n = np.divmod(flat // D, len(points))
-        a = (palm_first @ u.T - np.sum(bases * u, axis=1))[n, d] - (shift @ u.T)[p, d]
-        h = palm_first[n, 2] - shift[p, 2] - bases[d, 2]
-    else:
-        palm = np.matmul(points[None] - t[:, None], R)  # (P, N, 3), palm frame
-        planes = np.matmul(palm, np.concatenate([v, u]).T)  # (P, N, 2 D)
-        off_all = planes[..., :D] - np.sum(bases * v, axis=1)  # (P, N, D)
-        flat = np.flatnonzero(np.abs(off_all) < widest + reach)
-        d = flat % D
-        pn = flat // D
-        a = planes.reshape(-1, 2 * D)[pn, D + d] - np.sum(bases * u, axis=1)[d]
-        h = palm.reshape(-1, 3)[pn, 2] - bases[d, 2]
-        p, n = np.divmod(pn, len(points))
+    palm = np.matmul(points[None] - t[:, None], R)  # (P, N, 3), palm frame
+    planes = np.matmul(palm, np.concatenate([v, u]).T)  # (P, N, 2 D)
+    off_all = planes[..., :D] - np.sum(bases * v, axis=1)  # (P, N, D)
+    flat = np.flatnonzero(np.abs(off_all) < widest + reach)
+    d = flat % D
+    pn = flat // D
+    a = planes.reshape(-1, 2 * D)[pn, D + d] - np.sum(bases * u, axis=1)[d]
+    h = palm.reshape(-1, 3)[pn, 2] - bases[d, 2]
+    p, n = np.divmod(pn, len(points))
     o = off_all.reshape(-1)[flat]
     # Only points the digit can reach: within its length (plus radius) of its base.
     length = (hand.link_lengths.sum(axis=1) + widest + reach)[d]
