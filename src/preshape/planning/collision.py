@@ -691,7 +691,8 @@ def palm_gap(hand: Hand, abduction: float, pose: ArrayLike, obstacles: Obstacles
     # mean) grown by the widest radius can be over it.
     centre = corners.mean(axis=0)
     radius = float(np.max(np.linalg.norm(corners - centre, axis=1))) + float(hand.link_radii.max())
-    local = local[np.sum((local[:, :2] - centre) ** 2, axis=1) <= (radius * (1 + 1e-9)) ** 2]
+    dx, dy = local[:, 0] - centre[0], local[:, 1] - centre[1]
+    local = local[dx**2 + dy**2 <= (radius * (1 + 1e-9)) ** 2]
     xy = local[:, :2]
     inside = np.ones(len(xy), dtype=bool)
     nearest = np.full(len(xy), np.inf)
@@ -703,7 +704,9 @@ def palm_gap(hand: Hand, abduction: float, pose: ArrayLike, obstacles: Obstacles
             outward = -outward
         inside &= (xy - a) @ outward <= 0.0
         s = ((xy - a) @ edge / max(float(edge @ edge), 1e-18)).clip(0.0, 1.0)
-        nearest = np.minimum(nearest, np.linalg.norm(xy - (a + s[:, None] * edge), axis=1))
+        rel = xy - (a + s[:, None] * edge)
+        # The norm of each row, as np.linalg.norm gives it, from the components.
+        nearest = np.minimum(nearest, np.sqrt(rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1]))
     over = inside | (nearest <= float(hand.link_radii.max()))
     if not over.any():
         return float("inf")

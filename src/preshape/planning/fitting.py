@@ -43,6 +43,7 @@ from preshape.planning.sets import FeatureLike, FloatArray, GraspingSet, prepare
 _MIN_CUT_POINTS = 3
 _MAX_CUT_POINTS = 40
 _DOWN = np.array([0.0, 0.0, -1.0])
+BoolArray = NDArray[np.bool_]
 
 
 @dataclass(frozen=True, eq=False)
@@ -365,8 +366,8 @@ def _search(
     ``positions`` (C, A, S) (or broadcastable) metres, the thumb contact's distance from the
     thumb base along +x.
     Returns arrays over (C, A, S): ``distance`` (root sum of squares, inf when infeasible),
-    ``angle`` (root sum of squares, rad), ``r``, and the per-digit ``t`` (C, A, S, 3) and
-    contact indices ``index`` (C, A, S, 3).
+    ``r``, and the per-digit ``t`` (C, A, S, 3) and contact indices ``index`` (C, A, S, 3);
+    :func:`_angles` gives the angles of the entries that need them.
     """
     candidates, point, x_axis, y_axis, b_t = (
         lines.candidates,
@@ -384,7 +385,6 @@ def _search(
     shape = s.shape
     t = np.full((*shape, 3), np.inf)
     index = np.zeros((*shape, 3), dtype=np.int64)
-    angle2 = np.zeros(shape)
     t[..., 0] = s
     index[..., 0] = candidates[:, None, None]
     for slot, (B, w, normal, cut_along, cut_across, facing) in enumerate(lines.fingers, 1):
@@ -405,23 +405,42 @@ def _search(
         best = np.argmin(along, axis=-1)
         t[..., slot] = np.take_along_axis(along, best[..., None], axis=-1)[..., 0]
         index[..., slot] = best
-        cos = -np.einsum("caspi,cai->casp", cut.normals[best][..., None, :], w)[..., 0]
-        angle2 += np.arccos(cos.clip(-1.0, 1.0)) ** 2
     r = np.maximum(-t.min(axis=-1), table.minimum)
     d = t + r[..., None]
     ok = np.all(np.isfinite(t), axis=-1) & (r <= table.maximum)
     distance = np.where(ok, np.sqrt(np.sum(np.where(np.isfinite(d), d, 0.0) ** 2, axis=-1)), np.inf)
-    return {"distance": distance, "angle": np.sqrt(angle2), "r": r, "t": t, "index": index}
+    return {"distance": distance, "r": r, "t": t, "index": index}
+
+
+def _angles(
+    cuts: tuple[_Cut, _Cut, _Cut], lines: _Lines, result: dict[str, FloatArray], where: BoolArray
+) -> FloatArray:
+    """Root sum of squares (rad) of the fingers' angles between closure and contact normal,
+    at the entries ``where`` (C, A, S) of a :func:`_search` ``result``; inf elsewhere. Only
+    the entries a tie is broken among need them."""
+    c, a, _ = np.nonzero(where)
+    angle2 = np.zeros(len(c))
+    for slot, (_, w, *_rest) in enumerate(lines.fingers, 1):
+        best = result["index"][..., slot][where]
+        cos = -np.einsum("ei,ei->e", cuts[slot].normals[best], w[c, a])
+        angle2 += np.arccos(cos.clip(-1.0, 1.0)) ** 2
+    angle = np.full(where.shape, np.inf)
+    angle[where] = np.sqrt(angle2)
+    return angle
 
 
 def _best(
-    result: dict[str, FloatArray], centre_cost: FloatArray, options: PlanOptions
+    cuts: tuple[_Cut, _Cut, _Cut],
+    lines: _Lines,
+    result: dict[str, FloatArray],
+    centre_cost: FloatArray,
+    options: PlanOptions,
 ) -> tuple[int, ...] | None:
     distance = result["distance"]
     if not np.isfinite(distance).any():
         return None
     near = distance <= distance.min() + options.tie_distance
-    angle = np.where(near, result["angle"], np.inf)
+    angle = _angles(cuts, lines, result, near)
     near &= angle <= angle.min() + options.tie_angle
     cost = np.where(near, centre_cost + 1e-3 * distance, np.inf)
     flat = int(np.argmin(cost))
@@ -491,7 +510,9 @@ def _fit_at(
     )
     fine_positions = best_s + np.linspace(-ds, ds, 13)
     fine = _search(cuts, lines, table, fine_positions, options.hit_width)
-    pick = _best(fine, offcentre[:, None, None] * np.ones(fine["distance"].shape), options)
+    pick = _best(
+        cuts, lines, fine, offcentre[:, None, None] * np.ones(fine["distance"].shape), options
+    )
     if pick is None:
         return Fit(False, _no_meeting_reason(gset, height, options))
     c, a, s_index = pick
@@ -504,14 +525,9 @@ def _fit_at(
             delta + np.linspace(-step, step, 11), hand.abduction.lower, hand.abduction.upper
         )
         around = s_value + np.linspace(-ds, ds, 13)
-        last = _search(
-            cuts,
-            _lines(cuts, hand, candidates[c : c + 1], finer),
-            table,
-            around[None, None, :],
-            options.hit_width,
-        )
-        pick = _best(last, np.zeros(last["distance"].shape), options)
+        finer_lines = _lines(cuts, hand, candidates[c : c + 1], finer)
+        last = _search(cuts, finer_lines, table, around[None, None, :], options.hit_width)
+        pick = _best(cuts, finer_lines, last, np.zeros(last["distance"].shape), options)
         if (
             pick is not None
             and last["distance"][pick] <= fine["distance"][at] + options.tie_distance
