@@ -167,33 +167,8 @@ def _newton(
         if not active.any():
             break
         jac = (values[..., 1:] - f[..., None]) / step * moving[:, None, :]
-        move = _least_squares_step(jac, f)
+        move = np.einsum("bnr,br->bn", np.linalg.pinv(jac), f)
         x = np.where(active[:, None], (x - move).clip(lower, upper), x)
     q = joints_from_free(hand, x)
     ok = feasible(hand, q) & (np.abs(radial_offset(hand, q) - target) <= 1e-6)
     return x, ok
-
-
-def _least_squares_step(jac: FloatArray, f: FloatArray) -> FloatArray:
-    """``pinv(jac) @ f`` for Jacobians ``jac`` (B, R, N) and residuals ``f`` (B, R): (B, N).
-
-    One residual (a row) or two in two unknowns are solved in closed form, as numpy's
-    batched SVD costs more than the rest of a Newton step on matrices this small; a
-    square Jacobian too near singular to invert takes the SVD's least-squares answer.
-    """
-    if jac.shape[1] == 1:
-        row = jac[:, 0, :]
-        norm2 = np.sum(row * row, axis=1)
-        scale = np.divide(f[:, 0], norm2, out=np.zeros(len(row)), where=norm2 > 0.0)
-        single: FloatArray = row * scale[:, None]
-        return single
-    if jac.shape[1:] == (2, 2):
-        a, b, c, d = jac[:, 0, 0], jac[:, 0, 1], jac[:, 1, 0], jac[:, 1, 1]
-        det = a * d - b * c
-        if np.all(np.abs(det) > 1e-9 * (a * a + b * b + c * c + d * d)):
-            x = (d * f[:, 0] - b * f[:, 1]) / det
-            y = (a * f[:, 1] - c * f[:, 0]) / det
-            square: FloatArray = np.stack([x, y], axis=1)
-            return square
-    general: FloatArray = np.einsum("bnr,br->bn", np.linalg.pinv(jac), f)
-    return general
