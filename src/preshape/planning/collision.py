@@ -178,40 +178,31 @@ def _slabs(
     points = obstacles.points[near_hand]
     index = np.flatnonzero(near_hand)
     widest = np.maximum(hand.link_radii.max(axis=1), hand.tip_radii)
-    D = len(bases)
-    # In each digit's plane: off-plane ``off``, along the digit ``a``, along the normal ``h``
-    # (both in-plane coordinates of every point at once, as one product); the off-plane test
-    # first, as it leaves few points to place in the plane.
     if len(poses) > 1 and np.all(R[:1] == R):
         # Poses apart by a shift only (the wrist error box): a point can be in a digit's slab
-        # and reach at some pose only if it is within the slab grown by the largest shift
-        # across it, and within the reach grown by the largest shift, at the first pose.
-        # Keep those points alone for the test at every pose.
-        shift = (t - t[0]) @ R[0]  # (P, 3), palm frame
-        across = np.abs(shift @ v.T).max(axis=0)  # (D,)
-        palm_first = (points - t[0]) @ R[0]  # (N, 3)
-        off_first = palm_first @ v.T - np.sum(bases * v, axis=1)  # (N, D)
+        # at some pose only if it is within the slab grown by the largest shift across it at
+        # the first pose. Keep those points alone for the test at every pose.
+        across = np.abs((t - t[0]) @ R[0] @ v.T).max(axis=0)  # (D,)
+        off_first = ((points - t[0]) @ R[0]) @ v.T - np.sum(bases * v, axis=1)  # (N, D)
         maybe = np.abs(off_first) < widest + reach + across + 1e-9
-        moved = float(np.sqrt(np.max(np.sum(shift * shift, axis=1))))
-        far = hand.link_lengths.sum(axis=1) + widest + reach + moved + 1e-9  # (D,)
-        for digit in range(D):
-            rel = palm_first - bases[digit]
-            x, y, z = rel[:, 0], rel[:, 1], rel[:, 2]
-            maybe[:, digit] &= x * x + y * y + z * z <= far[digit] ** 2
         keep = maybe[:, 0]
-        for digit in range(1, D):
+        for digit in range(1, len(bases)):
             keep = keep | maybe[:, digit]
         points, index = points[keep], index[keep]
     palm = np.matmul(points[None] - t[:, None], R)  # (P, N, 3), palm frame
+    # In each digit's plane: off-plane ``off``, along the digit ``a``, along the normal ``h``
+    # (both in-plane coordinates of every point at once, as one product); the off-plane test
+    # first, as it leaves few points to place in the plane.
+    D = len(bases)
     planes = np.matmul(palm, np.concatenate([v, u]).T)  # (P, N, 2 D)
     off_all = planes[..., :D] - np.sum(bases * v, axis=1)  # (P, N, D)
     flat = np.flatnonzero(np.abs(off_all) < widest + reach)
     d = flat % D
     pn = flat // D
+    o = off_all.reshape(-1)[flat]
     a = planes.reshape(-1, 2 * D)[pn, D + d] - np.sum(bases * u, axis=1)[d]
     h = palm.reshape(-1, 3)[pn, 2] - bases[d, 2]
     p, n = np.divmod(pn, len(points))
-    o = off_all.reshape(-1)[flat]
     # Only points the digit can reach: within its length (plus radius) of its base.
     length = (hand.link_lengths.sum(axis=1) + widest + reach)[d]
     near = o**2 + a**2 + h**2 <= length**2
