@@ -62,8 +62,12 @@ class Obstacles:
 
     @cached_property
     def tree(self) -> cKDTree:
-        """A k-d tree of ``points``, built once for all the clearance queries of a plan."""
-        return cKDTree(self.points)
+        """A k-d tree of ``points``, built once for all the clearance queries of a plan.
+
+        Built by median split without shrinking the nodes to their points: the queries read
+        only nearest distances, which do not depend on how the tree is built, and these
+        build and answer faster."""
+        return cKDTree(self.points, balanced_tree=False, compact_nodes=False)
 
 
 def obstacles_from(
