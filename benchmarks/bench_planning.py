@@ -2,6 +2,9 @@
 
 1. Planning every candidate set of one object's features for one task (target ≤ 50 ms).
 2. Two 100 x 100 striper views to ranked grasps: segmentation and planning (target ≤ 100 ms).
+   Both give the median wall time and, on a line marked ``[cpu]``, the median CPU time of the
+   process (``time.process_time``; for 1, of planning an input prepared once), which other
+   work on a shared machine does not inflate.
 3. How planning time grows with the number of features (standing prisms of 3 to 10 sides).
 4. The fraction of the YCB objects (``shared/objects/ycb/manifest.json`` beside the
    repository, or ``--ycb DIR``) for which a grasp is found, per task; skipped when absent.
@@ -22,6 +25,7 @@ if hasattr(os, "sched_setaffinity"):
 import argparse  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
+from functools import partial  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import trimesh  # noqa: E402
@@ -29,14 +33,14 @@ import trimesh  # noqa: E402
 import preshape  # noqa: E402
 from preshape.errors import PreshapeError  # noqa: E402
 from preshape.hand import load_hand  # noqa: E402
-from preshape.planning import Plan  # noqa: E402
+from preshape.planning import Plan, Prepared, prepare  # noqa: E402
 from preshape.sensing.objects import cuboid  # noqa: E402
 from preshape.sensing.readers import read_input  # noqa: E402
 from preshape.sensing.scan import ScanSet  # noqa: E402
 from preshape.sensing.scenes import scan_scene, scene_names  # noqa: E402
 from preshape.sensing.striper import scan_mesh, scan_object  # noqa: E402
 from preshape.sim.objects import read_manifest  # noqa: E402
-from timing import median_seconds, report  # noqa: E402
+from timing import median_cpu_seconds, median_seconds, report  # noqa: E402
 
 TASKS = ("precision", "lateral", "manipulation")
 WRIST_ERROR = 0.01
@@ -64,27 +68,32 @@ def planning_stage(scans: ScanSet, task: str, *, repeat: int) -> tuple[Plan, flo
     return runs[0], statistics.median(r.timings["planning"] for r in runs[1:])  # 0 warms up
 
 
+def _plan(source: Prepared | ScanSet, task: str) -> Plan:
+    return preshape.plan(source, task=task, hand=HAND, wrist_error=WRIST_ERROR)
+
+
 def bench_sets() -> None:
     for name in scene_names():
         scans = scan_scene(name)
+        ready = prepare(scans)
         for task in TASKS:
             plan, seconds = planning_stage(scans, task, repeat=7)
             sets = len(plan.grasps) + len(plan.failures)
-            report(
-                f"plan all {sets} sets of {name} ({len(plan.features)} features), {task}", seconds
-            )
+            label = f"plan all {sets} sets of {name} ({len(plan.features)} features), {task}"
+            report(label, seconds)
+            # The planning stage of a prepared input, in CPU time: other work on a shared
+            # machine does not inflate it.
+            report(f"{label} [cpu]", median_cpu_seconds(partial(_plan, ready, task), repeat=7))
 
 
 def bench_views() -> None:
     scans = scan_object(cuboid(VIEW_CUBOID, name="view-cuboid"))
     shapes = " and ".join(f"{h}x{w}" for h, w in (v.shape for v in scans.views))
     for task in TASKS:
-        seconds = median_seconds(
-            lambda t=task: preshape.plan(scans, task=t, hand=HAND, wrist_error=WRIST_ERROR),
-            repeat=7,
-            warmup=1,
-        )
-        report(f"views {shapes} -> ranked grasps, {task}", seconds)
+        run = partial(_plan, scans, task)
+        label = f"views {shapes} -> ranked grasps, {task}"
+        report(label, median_seconds(run, repeat=7, warmup=1))
+        report(f"{label} [cpu]", median_cpu_seconds(run, repeat=7))
 
 
 def bench_growth() -> None:
