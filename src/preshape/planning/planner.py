@@ -32,7 +32,13 @@ from preshape.hand import (
     point_radii,
     task_deviation,
 )
-from preshape.planning.closure import ROLES, choose_trajectory, error_poses, try_trajectory
+from preshape.planning.closure import (
+    ROLES,
+    TrajectoryOutcome,
+    choose_trajectory,
+    error_poses,
+    try_trajectory,
+)
 from preshape.planning.collision import (
     Obstacles,
     clearance_at,
@@ -40,7 +46,7 @@ from preshape.planning.collision import (
     point_slabs,
     touching_point,
 )
-from preshape.planning.fitting import fit_preshape, height_range, lowest_plane
+from preshape.planning.fitting import Fit, fit_preshape, height_range, lowest_plane
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable, preshape_table
 from preshape.planning.result import (
@@ -223,27 +229,35 @@ def plan_features(
         table = preshape_table(the_hand, preshape, grid=101)
         context = _Context(by_id, the_hand, preshape, table, scene, error, opts)
         firsts = [_plan_at(gset, context) for gset in sets]
-        results = [first[0] for first in firsts]
+        results: list[Grasp | str] = [first.result for first in firsts]
         # Only an object no set grasps where steps 4 and 6 put the aperture is tried again:
         # at other heights, then, if none grasps there either, at the middle of the range
         # and with other abductions.
         if not any(isinstance(result, Grasp) for result in results):
             failed = [
-                (gset, reason, h, d)
-                for gset, (reason, h, d) in zip(sets, firsts, strict=True)
-                if isinstance(reason, str)
+                (gset, first.result, first.height, first.abduction)
+                for gset, first in zip(sets, firsts, strict=True)
+                if isinstance(first.result, str)
             ]
+            nearest: list[_Ground | None] = [None] * len(failed)
+            retried: list[Grasp | _Unplanned] = []
             for heights in (True, False):
-                results = [
+                retried = [
                     _retry_set(gset, reason, h, d, context, heights=heights)
                     for gset, reason, h, d in failed
                 ]
-                if any(isinstance(result, Grasp) for result in results):
+                nearest = _nearer(nearest, retried)
+                if any(isinstance(result, Grasp) for result in retried):
                     break
             else:
                 # Step 5's thumb contacts are central on the thumb's cut curve; where none
                 # of them grasps anywhere, contacts from end to end are tried.
-                results = [_retry_thumb(gset, reason, h, context) for gset, reason, h, _ in failed]
+                retried = [_retry_thumb(gset, reason, h, context) for gset, reason, h, _ in failed]
+                nearest = _nearer(nearest, retried)
+            results = [
+                result if isinstance(result, Grasp) else result.reason + _ground_note(near, context)
+                for result, near in zip(retried, nearest, strict=True)
+            ]
         for gset, result in zip(sets, results, strict=True):
             if isinstance(result, Grasp):
                 grasps.append(result)
@@ -314,26 +328,84 @@ class _Try(NamedTuple):
     thumb_at: float | None = None
 
 
-def _first_grasp(
-    gset: GraspingSet, context: _Context, tries: Iterable[_Try]
-) -> tuple[Grasp, _Try] | None:
-    """The grasp of the first of ``tries`` that grasps ``gset`` and whose expanded preshape
-    clears the ground by ``ground_clearance`` more than the box's half-height, with that
-    try; None where none does. A retried height may be nearer the ground than step 4's:
-    there the grasp must clear the ground even with the palm the box's half-height low."""
-    hand, scene, error, options = context.hand, context.scene, context.error, context.options
-    half = 0.5 * options.height_step
-    ground_need = options.ground_clearance + error[2]
+class _Ground(NamedTuple):
+    """A retry whose only fault was the ground: a trajectory met the set under every corner
+    of the wrist error box, but its expanded preshape cleared the ground by only ``gap`` (m),
+    the aperture plane at ``height`` (m)."""
+
+    gap: float
+    height: float
+
+
+class _Unplanned(NamedTuple):
+    """A set the retries gave no grasp: the first try's ``reason``, and the retry that came
+    nearest to clearing the ground when only the ground failed some (else None)."""
+
+    reason: str
+    nearest: _Ground | None
+
+
+class _Found(NamedTuple):
+    """What :func:`_first_grasp` found: the grasp and its try (None where none grasps),
+    and the retry nearest to clearing the ground among those only the ground failed."""
+
+    grasp: Grasp | None
+    attempt: _Try | None
+    nearest: _Ground | None
+
+
+def _first_grasp(gset: GraspingSet, context: _Context, tries: Iterable[_Try]) -> _Found:
+    """The grasp of the first of ``tries`` that grasps ``gset`` with a trajectory whose
+    expanded preshape clears the ground by ``ground_clearance`` more than the box's
+    half-height, with that try. A retried height may be nearer the ground than step 4's:
+    there the grasp must clear the ground even with the palm the box's half-height low, so a
+    trajectory that does not is rejected, and the other one, if it passes, is chosen though
+    its closure be longer (PROXIMAL opens the digits upwards where DISTAL, uncurling a
+    precision preshape, lowers the tips)."""
+    half = 0.5 * context.options.height_step
+    ground = context.options.ground_clearance + context.error[2]
+    nearest: _Ground | None = None
     for attempt in tries:
-        result, _, _ = _plan_at(
+        planned = _plan_at(
             gset,
             context._replace(options=attempt.options),
             within=(attempt.height - half, attempt.height + half),
             thumb_at=attempt.thumb_at,
+            ground=ground,
         )
-        if isinstance(result, Grasp) and _ground_gap(result, hand, scene) >= ground_need:
-            return result, attempt
-    return None
+        if isinstance(planned.result, Grasp):
+            return _Found(planned.result, attempt, nearest)
+        if not math.isnan(planned.ground_gap) and (
+            nearest is None or planned.ground_gap > nearest.gap
+        ):
+            nearest = _Ground(planned.ground_gap, planned.height)
+    return _Found(None, None, nearest)
+
+
+def _nearer(
+    nearest: Sequence[_Ground | None], results: Sequence[Grasp | _Unplanned]
+) -> list[_Ground | None]:
+    """Per set, the nearer to clearing the ground of ``nearest`` and the ``results``' own."""
+    out: list[_Ground | None] = []
+    for near, result in zip(nearest, results, strict=True):
+        other = None if isinstance(result, Grasp) else result.nearest
+        if near is None or (other is not None and other.gap > near.gap):
+            near = other
+        out.append(near)
+    return out
+
+
+def _ground_note(nearest: _Ground | None, context: _Context) -> str:
+    """The failure's note on the retries the ground alone failed ("" when none)."""
+    if nearest is None:
+        return ""
+    need = context.options.ground_clearance + context.error[2]
+    return (
+        f"; of the other apertures tried, those that met the set under every corner of the "
+        f"wrist error box opened into an expanded preshape at most {nearest.gap * 1e3:.1f} mm "
+        f"above the ground (the aperture plane at {nearest.height * 1e3:.1f} mm), where it "
+        f"needs {need * 1e3:.1f} mm with the palm the box's half-height low"
+    )
 
 
 def _retry_set(
@@ -344,7 +416,7 @@ def _retry_set(
     context: _Context,
     *,
     heights: bool,
-) -> Grasp | str:
+) -> Grasp | _Unplanned:
     """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m)
     and step 6's ``abduction`` (rad; NaN where no aperture was fitted), or ``first``.
 
@@ -358,7 +430,7 @@ def _retry_set(
     the paper's own step 4 is taken as the paper would.
     """
     if math.isnan(height):
-        return first
+        return _Unplanned(first, None)
     features, hand, _, _, scene, error, options = context
     note = (
         f"; step 4's aperture plane at {height * 1e3:.1f} mm with step 6's abduction "
@@ -372,11 +444,11 @@ def _retry_set(
         ]
     elif error[2] > 0:
         # Step 4 as the paper has it, at the middle of the range, and its abductions.
-        result, height, abduction = _plan_at(gset, context, lift=False)
+        result, height, abduction, _ = _plan_at(gset, context, lift=False)
         if isinstance(result, Grasp):
             return _noted(result, note)
         if math.isnan(height):
-            return first
+            return _Unplanned(first, None)
     if not heights and options.fixed_abduction is None and options.other_abductions > 0:
         grid = np.linspace(hand.abduction.lower, hand.abduction.upper, options.other_abductions)
         step = (hand.abduction.upper - hand.abduction.lower) / (4 * options.other_abductions)
@@ -388,10 +460,14 @@ def _retry_set(
             if math.isnan(abduction) or abs(d - abduction) >= step
         ]
     found = _first_grasp(gset, context, tries)
-    return first if found is None else _noted(found[0], note)
+    if found.grasp is None:
+        return _Unplanned(first, found.nearest)
+    return _noted(found.grasp, note)
 
 
-def _retry_thumb(gset: GraspingSet, first: str, height: float, context: _Context) -> Grasp | str:
+def _retry_thumb(
+    gset: GraspingSet, first: str, height: float, context: _Context
+) -> Grasp | _Unplanned:
     """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m; NaN
     where no height cuts its features), nor in :func:`_retry_set`'s tries, with the thumb's
     contact elsewhere on its cut curve; or ``first``.
@@ -406,7 +482,7 @@ def _retry_thumb(gset: GraspingSet, first: str, height: float, context: _Context
     """
     features, hand, _, _, scene, error, options = context
     if math.isnan(height) or options.other_thumb_contacts == 0:
-        return first
+        return _Unplanned(first, None)
     fractions = nearest_first(np.linspace(0.0, 1.0, options.other_thumb_contacts), 0.5)
     others = opposed_heights(gset, features, hand, height, scene.ground_z, options)
     found = _first_grasp(
@@ -418,9 +494,9 @@ def _retry_thumb(gset: GraspingSet, first: str, height: float, context: _Context
             for fraction in fractions
         ),
     )
-    if found is None:
-        return first
-    grasp, attempt = found
+    grasp, attempt = found.grasp, found.attempt
+    if grasp is None or attempt is None:
+        return _Unplanned(first, found.nearest)
     assert attempt.thumb_at is not None  # every try here places the thumb
     # What _retry_set tried before: only what these options let it.
     tried = [f"{len(others)} other heights"] if len(others) else []
@@ -445,11 +521,47 @@ def _noted(grasp: Grasp, note: str) -> Grasp:
     )
 
 
-def _ground_gap(grasp: Grasp, hand: Hand, scene: Obstacles) -> float:
-    """Least gap (m) between the expanded preshape's links and the ground."""
-    expanded = grasp.joints["expanded"]
-    gaps = clearance_at(hand, expanded.abduction, grasp.wrist_pose, scene, reach=0.0)
-    return float(gaps(expanded.joints[None])[1][0])
+def _ground_gap(
+    hand: Hand, joints: FloatArray, abduction: float, pose: FloatArray, scene: Obstacles
+) -> float:
+    """Least gap (m) between the links of ``joints`` (n_digits, n_joints) rad at
+    ``abduction`` rad and wrist ``pose`` (4, 4) and the ground."""
+    gaps = clearance_at(hand, abduction, pose, scene, reach=0.0)
+    return float(gaps(joints[None])[1][0])
+
+
+def _expanded_gap(outcome: TrajectoryOutcome, fit: Fit, hand: Hand, scene: Obstacles) -> float:
+    """Least gap (m) between ``outcome``'s expanded preshape and the ground (NaN where it was
+    rejected)."""
+    if not outcome.accepted:
+        return math.nan
+    assert outcome.expanded is not None  # an accepted outcome has its joints
+    assert fit.T_world_palm is not None
+    return _ground_gap(hand, outcome.expanded, fit.abduction, fit.T_world_palm, scene)
+
+
+def _clear_of_ground(outcome: TrajectoryOutcome, gap: float, ground: float) -> TrajectoryOutcome:
+    """``outcome``, or its rejection where its expanded preshape's ``gap`` (m) to the ground
+    is less than ``ground`` (m)."""
+    if not outcome.accepted or gap >= ground:
+        return outcome
+    return TrajectoryOutcome.rejection(
+        outcome.kind,
+        f"its expanded preshape clears the ground by {gap * 1e3:.1f} mm, less than the "
+        f"{ground * 1e3:.1f} mm it needs with the palm the wrist error box's half-height low",
+        actual=outcome.actual,
+    )
+
+
+class _Planned(NamedTuple):
+    """What :func:`_plan_at` gives: the grasp or the reason there is none, the aperture
+    plane's height (m), the abduction (rad) and the ground gap (m) of a trajectory rejected
+    for the ground alone (NaN where none was)."""
+
+    result: Grasp | str
+    height: float
+    abduction: float
+    ground_gap: float = math.nan
 
 
 def _plan_at(
@@ -459,12 +571,16 @@ def _plan_at(
     within: tuple[float, float] | None = None,
     lift: bool = True,
     thumb_at: float | None = None,
-) -> tuple[Grasp | str, float, float]:
+    ground: float | None = None,
+) -> _Planned:
     """The grasp of one set with the aperture plane ``within`` (low, high) m (None: the
     whole feasible range, where the tips clear the table under the wrist's vertical error
     if ``lift``), the thumb's contact ``thumb_at`` of the way along its cut curve (None:
-    step 5's), or the reason there is none; the plane's height (NaN where no height cuts
-    the set's features) and the abduction (rad; NaN where no aperture was fitted)."""
+    step 5's), with a trajectory whose expanded preshape clears the ground by ``ground`` (m;
+    None: by the expansion's own ``ground_clearance``), or the reason there is none; the
+    plane's height (NaN where no height cuts the set's features), the abduction (rad; NaN
+    where no aperture was fitted) and, where a trajectory was rejected for ``ground`` alone,
+    the largest gap (m) between such an expanded preshape and the ground (else NaN)."""
     features, hand, task, table, scene, error, options = context
     fit = fit_preshape(
         gset,
@@ -479,7 +595,7 @@ def _plan_at(
         thumb_at=thumb_at,
     )
     if not fit:
-        return fit.reason, math.nan if within is not None else fit.height, math.nan
+        return _Planned(fit.reason, math.nan if within is not None else fit.height, math.nan)
     assert fit.joints is not None  # a feasible fit has every array
     assert fit.T_world_palm is not None
     assert fit.projected is not None
@@ -496,10 +612,16 @@ def _plan_at(
         )
         for kind in TrajectoryKind
     }
+    ground_gap = math.nan
+    if ground is not None:
+        gaps = {kind: _expanded_gap(o, fit, hand, scene) for kind, o in outcomes.items()}
+        short = [gap for gap in gaps.values() if gap < ground]
+        ground_gap = max(short, default=math.nan)
+        outcomes = {kind: _clear_of_ground(o, gaps[kind], ground) for kind, o in outcomes.items()}
     chosen, notes = choose_trajectory(outcomes)
     if chosen is None:
         reason = "; ".join(f"{k.value.upper()}: {o.reason}" for k, o in outcomes.items())
-        return reason, fit.height, fit.abduction
+        return _Planned(reason, fit.height, fit.abduction, ground_gap)
     assert chosen.grasp is not None
     assert chosen.expanded is not None
     assert chosen.contacts is not None
@@ -573,7 +695,7 @@ def _plan_at(
         + min(mu, 1e6)
         + centre_offset(points, scene.points) / options.centre_scale,
     )
-    return grasp, fit.height, fit.abduction
+    return _Planned(grasp, fit.height, fit.abduction, ground_gap)
 
 
 def centre_offset(contacts: FloatArray, points: FloatArray) -> float:
