@@ -418,7 +418,8 @@ def _retry_set(
     heights: bool,
 ) -> Grasp | _Unplanned:
     """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m)
-    and step 6's ``abduction`` (rad; NaN where no aperture was fitted), or ``first``.
+    and step 6's ``abduction`` (rad; NaN where no aperture was fitted), or ``first`` with
+    the try nearest to clearing the ground of those only the ground failed.
 
     Most often a corner of the wrist error box lifts a digit over a small face or shifts it
     beside one. With ``heights`` the other heights of the feasible range are tried, nearest
@@ -470,7 +471,8 @@ def _retry_thumb(
 ) -> Grasp | _Unplanned:
     """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m; NaN
     where no height cuts its features), nor in :func:`_retry_set`'s tries, with the thumb's
-    contact elsewhere on its cut curve; or ``first``.
+    contact elsewhere on its cut curve; or ``first`` with the try nearest to clearing the
+    ground of those only the ground failed.
 
     Step 5 takes the thumb's contact among the central points of its cut curve, yet under
     the wrist error box a contact nearer one end can be the one every corner still meets
@@ -521,23 +523,15 @@ def _noted(grasp: Grasp, note: str) -> Grasp:
     )
 
 
-def _ground_gap(
-    hand: Hand, joints: FloatArray, abduction: float, pose: FloatArray, scene: Obstacles
-) -> float:
-    """Least gap (m) between the links of ``joints`` (n_digits, n_joints) rad at
-    ``abduction`` rad and wrist ``pose`` (4, 4) and the ground."""
-    gaps = clearance_at(hand, abduction, pose, scene, reach=0.0)
-    return float(gaps(joints[None])[1][0])
-
-
 def _expanded_gap(outcome: TrajectoryOutcome, fit: Fit, hand: Hand, scene: Obstacles) -> float:
-    """Least gap (m) between ``outcome``'s expanded preshape and the ground (NaN where it was
-    rejected)."""
+    """Least gap (m) between the links of ``outcome``'s expanded preshape, at ``fit``'s
+    wrist pose, and the ground (NaN where the outcome was rejected)."""
     if not outcome.accepted:
         return math.nan
     assert outcome.expanded is not None  # an accepted outcome has its joints
     assert fit.T_world_palm is not None
-    return _ground_gap(hand, outcome.expanded, fit.abduction, fit.T_world_palm, scene)
+    gaps = clearance_at(hand, fit.abduction, fit.T_world_palm, scene, reach=0.0)
+    return float(gaps(outcome.expanded[None])[1][0])
 
 
 def _clear_of_ground(outcome: TrajectoryOutcome, gap: float, ground: float) -> TrajectoryOutcome:
