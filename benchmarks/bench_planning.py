@@ -3,8 +3,9 @@
 1. Planning every candidate set of one object's features for one task (target ≤ 50 ms).
 2. Two 100 x 100 striper views to ranked grasps: segmentation and planning (target ≤ 100 ms).
    Both give the median wall time and, on a line marked ``[cpu]``, the median CPU time of the
-   process (``time.process_time``; for 1, of planning an input prepared once), which other
-   work on a shared machine does not inflate.
+   process (``time.process_time``), which other work on a shared machine does not inflate;
+   for 1 the wall time is the plan's planning stage and the CPU line (``[cpu, prepared]``)
+   the whole plan of an input segmented once.
 3. How planning time grows with the number of features (standing prisms of 3 to 10 sides).
 4. The fraction of the YCB objects (``shared/objects/ycb/manifest.json`` beside the
    repository, or ``--ycb DIR``) for which a grasp is found, per task; skipped when absent.
@@ -83,7 +84,10 @@ def bench_sets() -> None:
             report(label, seconds)
             # The planning stage of a prepared input, in CPU time: other work on a shared
             # machine does not inflate it.
-            report(f"{label} [cpu]", median_cpu_seconds(partial(_plan, ready, task), repeat=7))
+            report(
+                f"{label} [cpu, prepared]",
+                median_cpu_seconds(partial(_plan, ready, task), repeat=7),
+            )
 
 
 def bench_views() -> None:

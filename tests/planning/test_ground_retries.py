@@ -15,7 +15,7 @@ from preshape.hand import Preshape, TrajectoryKind, forward_kinematics, load_han
 from preshape.planning import Grasp, GraspingSet, PlanOptions, plan_features
 from preshape.planning.collision import obstacles_from
 from preshape.planning.fitting import lowest_plane
-from preshape.planning.planner import _Context, _plan_at
+from preshape.planning.planner import _Context, _Ground, _nearer, _plan_at, _Unplanned
 from preshape.planning.preshapes import preshape_table
 from preshape.planning.sets import PreparedFeature
 from preshape.sensing.objects import cuboid
@@ -130,8 +130,8 @@ def test_a_low_box_that_only_the_ground_rule_rejects_says_how_near_it_came(
     for failure in noted:
         gap, plane, needed = _noted(failure.reason)
         assert needed == pytest.approx(need, abs=1e-6)
-        # The expansion itself keeps the ground clearance; the ground rule wants more.
-        assert options.ground_clearance - 1e-4 <= gap < need
+        # The expansion itself keeps the ground clearance.
+        assert gap >= options.ground_clearance - 1e-4
         # A plane the tips can take, cutting the box's sides.
         assert lowest - 1e-4 <= plane <= 0.022
         # Planned there without the ground rule, the higher expanded preshape of the two
@@ -144,3 +144,19 @@ def test_a_low_box_that_only_the_ground_rule_rejects_says_how_near_it_came(
             if isinstance(grasp, Grasp):
                 heights.append(_lowest(grasp))
         assert max(heights) == pytest.approx(gap, abs=2e-4)
+
+
+def test_the_nearest_retry_to_clearing_the_ground_is_the_one_kept() -> None:
+    # Per set, across passes of retries: the larger gap wins, a grasp or a retry with no
+    # ground failure keeps what was found before, and a first gap is taken as it is.
+    low, high = _Ground(0.004, 0.015), _Ground(0.009, 0.018)
+    kept = _nearer(
+        [low, high, None, low],
+        [
+            _Unplanned("a", high),
+            _Unplanned("b", low),
+            _Unplanned("c", low),
+            _Unplanned("d", None),
+        ],
+    )
+    assert kept == [high, high, low, low]

@@ -64,9 +64,9 @@ class Obstacles:
     def tree(self) -> cKDTree:
         """A k-d tree of ``points``, built once for all the clearance queries of a plan.
 
-        Built by median split without shrinking the nodes to their points: the queries read
-        only nearest distances, which do not depend on how the tree is built, and these
-        build and answer faster."""
+        Split at sliding midpoints, the nodes not shrunk to their points: the queries read
+        only nearest distances, which do not depend on how the tree is built, and a plan's
+        clearance queries measured faster on this tree than on the balanced, compact one."""
         return cKDTree(self.points, balanced_tree=False, compact_nodes=False)
 
 

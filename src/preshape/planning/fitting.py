@@ -43,7 +43,6 @@ from preshape.planning.sets import FeatureLike, FloatArray, GraspingSet, prepare
 _MIN_CUT_POINTS = 3
 _MAX_CUT_POINTS = 40
 _DOWN = np.array([0.0, 0.0, -1.0])
-BoolArray = NDArray[np.bool_]
 
 
 @dataclass(frozen=True, eq=False)
@@ -413,7 +412,10 @@ def _search(
 
 
 def _angles(
-    cuts: tuple[_Cut, _Cut, _Cut], lines: _Lines, result: dict[str, FloatArray], where: BoolArray
+    cuts: tuple[_Cut, _Cut, _Cut],
+    lines: _Lines,
+    result: dict[str, FloatArray],
+    where: NDArray[np.bool_],
 ) -> FloatArray:
     """Root sum of squares (rad) of the fingers' angles between closure and contact normal,
     at the entries ``where`` (C, A, S) of a :func:`_search` ``result``; inf elsewhere. Only

@@ -361,7 +361,7 @@ def _first_grasp(gset: GraspingSet, context: _Context, tries: Iterable[_Try]) ->
     there the grasp must clear the ground even with the palm the box's half-height low, so a
     trajectory that does not is rejected, and the other one, if it passes, is chosen though
     its closure be longer (PROXIMAL opens the digits upwards where DISTAL, uncurling a
-    precision preshape, lowers the tips)."""
+    preshape whose distal links point inwards, lowers the tips)."""
     half = 0.5 * context.options.height_step
     ground = context.options.ground_clearance + context.error[2]
     nearest: _Ground | None = None
@@ -401,7 +401,7 @@ def _ground_note(nearest: _Ground | None, context: _Context) -> str:
         return ""
     need = context.options.ground_clearance + context.error[2]
     return (
-        f"; of the other apertures tried, those that met the set under every corner of the "
+        f"; of the retries, those that met the set under every corner of the "
         f"wrist error box opened into an expanded preshape at most {nearest.gap * 1e3:.1f} mm "
         f"above the ground (the aperture plane at {nearest.height * 1e3:.1f} mm), where it "
         f"needs {need * 1e3:.1f} mm with the palm the box's half-height low"
@@ -445,11 +445,12 @@ def _retry_set(
         ]
     elif error[2] > 0:
         # Step 4 as the paper has it, at the middle of the range, and its abductions.
-        result, height, abduction, _ = _plan_at(gset, context, lift=False)
-        if isinstance(result, Grasp):
-            return _noted(result, note)
-        if math.isnan(height):
+        middle = _plan_at(gset, context, lift=False)
+        if isinstance(middle.result, Grasp):
+            return _noted(middle.result, note)
+        if math.isnan(middle.height):
             return _Unplanned(first, None)
+        height, abduction = middle.height, middle.abduction
     if not heights and options.fixed_abduction is None and options.other_abductions > 0:
         grid = np.linspace(hand.abduction.lower, hand.abduction.upper, options.other_abductions)
         step = (hand.abduction.upper - hand.abduction.lower) / (4 * options.other_abductions)
@@ -549,8 +550,8 @@ def _clear_of_ground(outcome: TrajectoryOutcome, gap: float, ground: float) -> T
 
 class _Planned(NamedTuple):
     """What :func:`_plan_at` gives: the grasp or the reason there is none, the aperture
-    plane's height (m), the abduction (rad) and the ground gap (m) of a trajectory rejected
-    for the ground alone (NaN where none was)."""
+    plane's height (m), the abduction (rad) and the largest ground gap (m) of the
+    trajectories rejected for the ground alone (NaN where none was)."""
 
     result: Grasp | str
     height: float
