@@ -700,7 +700,7 @@ def palm_gap(hand: Hand, abduction: float, pose: ArrayLike, obstacles: Obstacles
         inside &= (xy - a) @ outward <= 0.0
         s = ((xy - a) @ edge / max(float(edge @ edge), 1e-18)).clip(0.0, 1.0)
         rel = xy - (a + s[:, None] * edge)
-        # The norm of each row, as np.linalg.norm gives it, from the components.
+        # Row norms from the components: the same numbers as np.linalg.norm, cheaper here.
         nearest = np.minimum(nearest, np.sqrt(rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1]))
     over = inside | (nearest <= float(hand.link_radii.max()))
     if not over.any():
