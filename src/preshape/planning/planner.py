@@ -346,11 +346,10 @@ class _Unplanned(NamedTuple):
 
 
 class _Found(NamedTuple):
-    """What :func:`_first_grasp` found: the grasp and its try (None where none grasps),
+    """What :func:`_first_grasp` found: the grasp with its try (None where none grasps),
     and the retry nearest to clearing the ground among those only the ground failed."""
 
-    grasp: Grasp | None
-    attempt: _Try | None
+    grasp: tuple[Grasp, _Try] | None
     nearest: _Ground | None
 
 
@@ -374,12 +373,12 @@ def _first_grasp(gset: GraspingSet, context: _Context, tries: Iterable[_Try]) ->
             ground=ground,
         )
         if isinstance(planned.result, Grasp):
-            return _Found(planned.result, attempt, nearest)
+            return _Found((planned.result, attempt), nearest)
         if not math.isnan(planned.ground_gap) and (
             nearest is None or planned.ground_gap > nearest.gap
         ):
             nearest = _Ground(planned.ground_gap, planned.height)
-    return _Found(None, None, nearest)
+    return _Found(None, nearest)
 
 
 def _nearer(
@@ -464,7 +463,7 @@ def _retry_set(
     found = _first_grasp(gset, context, tries)
     if found.grasp is None:
         return _Unplanned(first, found.nearest)
-    return _noted(found.grasp, note)
+    return _noted(found.grasp[0], note)
 
 
 def _retry_thumb(
@@ -497,9 +496,9 @@ def _retry_thumb(
             for fraction in fractions
         ),
     )
-    grasp, attempt = found.grasp, found.attempt
-    if grasp is None or attempt is None:
+    if found.grasp is None:
         return _Unplanned(first, found.nearest)
+    grasp, attempt = found.grasp
     assert attempt.thumb_at is not None  # every try here places the thumb
     # What _retry_set tried before: only what these options let it.
     tried = [f"{len(others)} other heights"] if len(others) else []
