@@ -49,9 +49,10 @@ class TrajectoryOutcome:
     """One trajectory tried on a fitted preshape.
 
     ``opening`` radians of driver the preshape was opened by; ``clearance`` (m) of the
-    expanded preshape from the object; ``actual`` (3,) metres, each digit's tip path from the
-    expanded preshape to contact (thumb, finger 1, finger 2; NaN where it met nothing of its
-    own), ``actual_total`` their root sum of squares; ``expanded`` and ``grasp`` joints
+    expanded preshape from the object and ``ground_gap`` (m) from the ground (NaN for a
+    rejection); ``actual`` (3,) metres, each digit's tip path from the expanded preshape to
+    contact (thumb, finger 1, finger 2; NaN where it met nothing of its own), ``actual_total``
+    their root sum of squares; ``expanded`` and ``grasp`` joints
     (n_digits, n_joints) radians; ``contacts``, ``normals`` (3, 3) and ``links`` (3,) per role
     at the planned pose; ``travel_left`` (3,) radians of driver travel left at contact.
     ``pending``, for a trajectory rejected before it closed, measures its ``actual`` closure
@@ -63,6 +64,7 @@ class TrajectoryOutcome:
     reason: str
     opening: float
     clearance: float
+    ground_gap: float
     actual: FloatArray
     actual_total: float
     expanded: FloatArray | None
@@ -91,6 +93,7 @@ class TrajectoryOutcome:
             reason=reason,
             opening=math.nan,
             clearance=math.nan,
+            ground_gap=math.nan,
             actual=actual,
             actual_total=_total(actual),
             expanded=None,
@@ -275,14 +278,15 @@ def try_trajectory(
             f"{need * 1e3:.1f} mm and the ground {options.ground_clearance * 1e3:.1f} mm",
             pending=closure_when_widest,
         )
-    opening, clearance = float(amounts[first]), float(obj[first])
+    opening, clearance, ground_gap = float(amounts[first]), float(obj[first]), float(ground[first])
     if first > 0:
         # The least opening that clears, on a fine grid of the step before the first clear one
         # (whose last opening clears).
         finer = np.linspace(amounts[first - 1], amounts[first], _OPEN_REFINE)
-        k, obj_finer, _ = first_clear(finer)
+        k, obj_finer, ground_finer = first_clear(finer)
         if k >= 0:
             opening, clearance = float(finer[k]), float(obj_finer[k])
+            ground_gap = float(ground_finer[k])
     expanded = q0 - opening * rates
     closing = trajectory(hand, kind, expanded, abduction=delta)
     poses = error_poses(T, wrist_error)
@@ -335,6 +339,7 @@ def try_trajectory(
         reason="",
         opening=opening,
         clearance=clearance,
+        ground_gap=ground_gap,
         actual=per_role,
         actual_total=_total(per_role),
         expanded=expanded,

@@ -41,12 +41,11 @@ from preshape.planning.closure import (
 )
 from preshape.planning.collision import (
     Obstacles,
-    clearance_at,
     obstacles_from,
     point_slabs,
     touching_point,
 )
-from preshape.planning.fitting import Fit, fit_preshape, height_range, lowest_plane
+from preshape.planning.fitting import fit_preshape, height_range, lowest_plane
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable, preshape_table
 from preshape.planning.result import (
@@ -523,26 +522,16 @@ def _noted(grasp: Grasp, note: str) -> Grasp:
     )
 
 
-def _expanded_gap(outcome: TrajectoryOutcome, fit: Fit, hand: Hand, scene: Obstacles) -> float:
-    """Least gap (m) between the links of ``outcome``'s expanded preshape, at ``fit``'s
-    wrist pose, and the ground (NaN where the outcome was rejected)."""
-    if not outcome.accepted:
-        return math.nan
-    assert outcome.expanded is not None  # an accepted outcome has its joints
-    assert fit.T_world_palm is not None
-    gaps = clearance_at(hand, fit.abduction, fit.T_world_palm, scene, reach=0.0)
-    return float(gaps(outcome.expanded[None])[1][0])
-
-
-def _clear_of_ground(outcome: TrajectoryOutcome, gap: float, ground: float) -> TrajectoryOutcome:
-    """``outcome``, or its rejection where its expanded preshape's ``gap`` (m) to the ground
-    is less than ``ground`` (m)."""
-    if not outcome.accepted or gap >= ground:
+def _clear_of_ground(outcome: TrajectoryOutcome, ground: float) -> TrajectoryOutcome:
+    """``outcome``, or its rejection where its expanded preshape's gap to the ground is less
+    than ``ground`` (m)."""
+    if not outcome.accepted or outcome.ground_gap >= ground:
         return outcome
     return TrajectoryOutcome.rejection(
         outcome.kind,
-        f"its expanded preshape clears the ground by {gap * 1e3:.1f} mm, less than the "
-        f"{ground * 1e3:.1f} mm it needs with the palm the wrist error box's half-height low",
+        f"its expanded preshape clears the ground by {outcome.ground_gap * 1e3:.1f} mm, less "
+        f"than the {ground * 1e3:.1f} mm it needs with the palm the wrist error box's "
+        "half-height low",
         actual=outcome.actual,
     )
 
@@ -608,10 +597,9 @@ def _plan_at(
     }
     ground_gap = math.nan
     if ground is not None:
-        gaps = {kind: _expanded_gap(o, fit, hand, scene) for kind, o in outcomes.items()}
-        short = [gap for gap in gaps.values() if gap < ground]
+        short = [o.ground_gap for o in outcomes.values() if o.ground_gap < ground]
         ground_gap = max(short, default=math.nan)
-        outcomes = {kind: _clear_of_ground(o, gaps[kind], ground) for kind, o in outcomes.items()}
+        outcomes = {kind: _clear_of_ground(o, ground) for kind, o in outcomes.items()}
     chosen, notes = choose_trajectory(outcomes)
     if chosen is None:
         reason = "; ".join(f"{k.value.upper()}: {o.reason}" for k, o in outcomes.items())
