@@ -268,7 +268,7 @@ def fit_preshape(
         # The tips pass beside the features within their radius and the wrist's horizontal
         # error.
         support = support_height(members, obstacles, options=options, reach=tip + sweep)
-        above = support + tip + options.ground_clearance + lift
+        above = lowest_plane(hand, ground_z=support, options=options) + lift
     floor, first = low, math.nan
     for _ in range(3):
         height = choose_height(members, 0, floor, high, options=options, above=above)
