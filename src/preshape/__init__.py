@@ -7,6 +7,7 @@ Implements the grasp strategies of Wren & Fisher: a task-specific hand preshape
 
 from preshape.errors import (
     HandError,
+    OutOfReachError,
     PlanningError,
     PreshapeError,
     QualityError,
@@ -23,6 +24,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "HandError",
+    "OutOfReachError",
     "PlanningError",
     "Prepared",
     "PreshapeError",

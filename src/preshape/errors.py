@@ -31,11 +31,16 @@ class PlanningError(PreshapeError):
     """A planning request is malformed (unknown task, object larger than the hand)."""
 
 
-class TooWideError(PlanningError):
+class OutOfReachError(PlanningError):
+    """No strategy of the hand can take the object; the subclass says why. The planner
+    refuses such an object before it tries any set, and the benchmark skips it."""
+
+
+class TooWideError(OutOfReachError):
     """The object is wider at its narrowest than the hand can span."""
 
 
-class TooLowError(PlanningError):
+class TooLowError(OutOfReachError):
     """The whole object lies below the lowest aperture plane the hand's tips can take."""
 
 

@@ -12,7 +12,7 @@ import pytest
 import trimesh
 
 from preshape import plan
-from preshape.errors import PlanningError, PreshapeError, TooWideError
+from preshape.errors import OutOfReachError, PlanningError, PreshapeError, TooWideError
 from preshape.hand import load_hand
 from preshape.planning import (
     PlanOptions,
@@ -50,8 +50,9 @@ def test_an_object_wider_than_the_hand_spans_is_refused(exact: Exact) -> None:
     span = hand_span(load_hand("paper"))
     assert 0.1 < span < 0.25
     wide = exact(cuboid((span + 0.03, span + 0.03, 0.03)))
-    with pytest.raises(TooWideError, match="wider than"):
+    with pytest.raises(TooWideError, match="wider than") as refused:
         plan_features(wide, task="precision")
+    assert isinstance(refused.value, OutOfReachError)
 
 
 def _without_timings(data: dict[str, Any]) -> dict[str, Any]:

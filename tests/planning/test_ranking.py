@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from preshape import Prepared, plan, prepare
-from preshape.errors import TooLowError
+from preshape.errors import OutOfReachError, TooLowError
 from preshape.hand import Preshape, load_hand
 from preshape.planning import GraspingSet, Plan, PlanOptions, plan_features
 from preshape.planning.collision import obstacles_from
@@ -156,8 +156,12 @@ def test_an_object_below_the_lowest_aperture_plane_is_refused(
     lowest = lowest_plane(load_hand("paper"), ground_z=0.0, options=OPTIONS)
     assert lowest == pytest.approx(0.010)
     flat = exact(cuboid((0.06, 0.04, 0.007)))
-    with pytest.raises(TooLowError, match=r"7\.\d mm tall.*10\.0 mm aperture plane.*8\.5 mm tall"):
+    with pytest.raises(
+        TooLowError, match=r"7\.\d mm tall.*10\.0 mm aperture plane.*8\.5 mm tall"
+    ) as refused:
         plan_features(flat, task="precision")
+    # One of the refusals the benchmark skips an object for.
+    assert isinstance(refused.value, OutOfReachError)
     # A point given 8.7 mm up makes it tall enough, though it shares its 3 mm thinning cube
     # with a top point of the features, which wins the cube.
     points = np.vstack([f.points for f in flat])

@@ -15,7 +15,7 @@ import numpy as np
 
 from preshape.bench.naive import naive_grasp
 from preshape.bench.objects import BenchObject
-from preshape.errors import PlanningError, SimError, TooLowError, TooWideError
+from preshape.errors import OutOfReachError, PlanningError, SimError
 from preshape.hand import load_hand
 from preshape.planning import PlanOptions, Prepared, plan, plan_to_dict, prepare
 from preshape.sensing.fusion import TABLE_HEIGHT, fuse
@@ -143,7 +143,7 @@ def run_object(obj: BenchObject, config: BenchConfig) -> dict[str, Any]:
                         wrist_error=config.wrist_error,
                         options=PlanOptions(trajectory=trajectory),
                     )
-                except (TooWideError, TooLowError) as error:
+                except OutOfReachError as error:
                     record["skipped"] = str(error)
                     record["results"] = []
                     return record
