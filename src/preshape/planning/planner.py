@@ -373,24 +373,27 @@ def _first_grasp(gset: GraspingSet, context: _Context, tries: Iterable[_Try]) ->
         )
         if isinstance(planned.result, Grasp):
             return _Found((planned.result, attempt), nearest)
-        if not math.isnan(planned.ground_gap) and (
-            nearest is None or planned.ground_gap > nearest.gap
-        ):
-            nearest = _Ground(planned.ground_gap, planned.height)
+        if not math.isnan(planned.ground_gap):
+            nearest = _farther(nearest, _Ground(planned.ground_gap, planned.height))
     return _Found(None, nearest)
+
+
+def _farther(one: _Ground | None, other: _Ground | None) -> _Ground | None:
+    """Of two retries the ground alone failed (None: no such retry), the one whose expanded
+    preshape came farther from the ground; ``one`` on a tie."""
+    if one is None:
+        return other
+    return other if other is not None and other.gap > one.gap else one
 
 
 def _nearer(
     nearest: Sequence[_Ground | None], results: Sequence[Grasp | _Unplanned]
 ) -> list[_Ground | None]:
     """Per set, the nearer to clearing the ground of ``nearest`` and the ``results``' own."""
-    out: list[_Ground | None] = []
-    for near, result in zip(nearest, results, strict=True):
-        other = None if isinstance(result, Grasp) else result.nearest
-        if near is None or (other is not None and other.gap > near.gap):
-            near = other
-        out.append(near)
-    return out
+    return [
+        _farther(near, None if isinstance(result, Grasp) else result.nearest)
+        for near, result in zip(nearest, results, strict=True)
+    ]
 
 
 def _ground_note(nearest: _Ground | None, context: _Context) -> str:
