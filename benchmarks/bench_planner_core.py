@@ -22,7 +22,7 @@ from preshape.sensing.objects import random_convex
 from preshape.sensing.scan import PointCloud
 from preshape.sensing.scenes import scan_scene, scene_names
 from preshape.sensing.striper import scan_object
-from timing import median_cpu_seconds, median_seconds, report
+from timing import median_wall_and_cpu, report
 
 _REPEAT = 7
 #: Half-spaces of the random convex polyhedra of the growth series, and their seed.
@@ -37,8 +37,9 @@ def _core(features: Sequence[FeatureLike], cloud: PointCloud, task: str) -> Call
 
 
 def _both(label: str, fn: Callable[[], object]) -> None:
-    report(label, median_seconds(fn, repeat=_REPEAT))
-    report(f"{label} [cpu]", median_cpu_seconds(fn, repeat=_REPEAT))
+    wall, cpu = median_wall_and_cpu(fn, repeat=_REPEAT, warmup=2)
+    report(label, wall)
+    report(f"{label} [cpu]", cpu)
 
 
 def growth(*, repeat: int = 3) -> None:
@@ -54,8 +55,8 @@ def growth(*, repeat: int = 3) -> None:
             continue
         cloud = fuse(scans, min_height=1e-3)
         fn = _core(features, cloud, "lateral")
-        wall = median_seconds(fn, repeat=repeat, warmup=1)
-        rows.append((len(features), sets, wall, median_cpu_seconds(fn, repeat=repeat)))
+        wall, cpu = median_wall_and_cpu(fn, repeat=repeat, warmup=1)
+        rows.append((len(features), sets, wall, cpu))
     for count, sets, wall, cpu in sorted(rows):
         print(
             f"  {count:2d} features {sets:3d} sets: median {wall * 1e3:8.1f} ms wall "

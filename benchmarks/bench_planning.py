@@ -41,7 +41,7 @@ from preshape.sensing.scan import ScanSet  # noqa: E402
 from preshape.sensing.scenes import scan_scene, scene_names  # noqa: E402
 from preshape.sensing.striper import scan_mesh, scan_object  # noqa: E402
 from preshape.sim.objects import read_manifest  # noqa: E402
-from timing import median_cpu_seconds, median_seconds, report  # noqa: E402
+from timing import median_wall_and_cpu, report  # noqa: E402
 
 TASKS = ("precision", "lateral", "manipulation")
 WRIST_ERROR = 0.01
@@ -59,45 +59,47 @@ def default_ycb() -> Path | None:
     return None
 
 
-def planning_stage(scans: ScanSet, task: str, *, repeat: int) -> tuple[Plan, float]:
-    """One plan of ``scans`` and the median of its planning stage's time (seconds): every
-    candidate set of the segmented features, as :func:`preshape.plan` runs it."""
-    runs = [
-        preshape.plan(scans, task=task, hand=HAND, wrist_error=WRIST_ERROR)
-        for _ in range(repeat + 1)
-    ]
-    return runs[0], statistics.median(r.timings["planning"] for r in runs[1:])  # 0 warms up
-
-
 def _plan(source: Prepared | ScanSet, task: str) -> Plan:
     return preshape.plan(source, task=task, hand=HAND, wrist_error=WRIST_ERROR)
 
 
+def planning_stage(
+    source: Prepared | ScanSet, task: str, *, repeat: int
+) -> tuple[Plan, float, float]:
+    """One plan of ``source``, and over the same ``repeat`` runs after it the medians
+    (seconds) of its planning stage's time (every candidate set of the segmented features, as
+    :func:`preshape.plan` runs it) and of the whole plan's CPU time."""
+    first = _plan(source, task)  # also warms up
+    stage, cpu = [], []
+    for _ in range(repeat):
+        start = time.process_time()
+        run = _plan(source, task)
+        cpu.append(time.process_time() - start)
+        stage.append(run.timings["planning"])
+    return first, statistics.median(stage), statistics.median(cpu)
+
+
 def bench_sets() -> None:
     for name in scene_names():
-        scans = scan_scene(name)
-        ready = prepare(scans)
+        ready = prepare(scan_scene(name))
         for task in TASKS:
-            plan, seconds = planning_stage(scans, task, repeat=7)
+            plan, seconds, cpu = planning_stage(ready, task, repeat=7)
             sets = len(plan.grasps) + len(plan.failures)
             label = f"plan all {sets} sets of {name} ({len(plan.features)} features), {task}"
             report(label, seconds)
-            # The planning stage of a prepared input, in CPU time: other work on a shared
+            # The whole plan of the prepared scene, in CPU time: other work on a shared
             # machine does not inflate it.
-            report(
-                f"{label} [cpu, prepared]",
-                median_cpu_seconds(partial(_plan, ready, task), repeat=7),
-            )
+            report(f"{label} [cpu, prepared]", cpu)
 
 
 def bench_views() -> None:
     scans = scan_object(cuboid(VIEW_CUBOID, name="view-cuboid"))
     shapes = " and ".join(f"{h}x{w}" for h, w in (v.shape for v in scans.views))
     for task in TASKS:
-        run = partial(_plan, scans, task)
+        wall, cpu = median_wall_and_cpu(partial(_plan, scans, task), repeat=7, warmup=1)
         label = f"views {shapes} -> ranked grasps, {task}"
-        report(label, median_seconds(run, repeat=7, warmup=1))
-        report(f"{label} [cpu]", median_cpu_seconds(run, repeat=7))
+        report(label, wall)
+        report(f"{label} [cpu]", cpu)
 
 
 def bench_growth() -> None:
@@ -112,7 +114,7 @@ def bench_growth() -> None:
         prism = trimesh.creation.cylinder(radius=0.032, height=0.04, sections=sides)
         prism.apply_translation([0.0, 0.0, 0.02])
         scans = scan_mesh(prism, source=f"{sides}-prism")
-        plan, seconds = planning_stage(scans, "manipulation", repeat=5)
+        plan, seconds, _ = planning_stage(scans, "manipulation", repeat=5)
         sets = len(plan.grasps) + len(plan.failures)
         rows.append((len(plan.features), f"{sides}-prism", sets, len(plan.grasps), seconds))
     for n, name, sets, grasps, seconds in sorted(rows, key=lambda r: (r[0], r[2])):

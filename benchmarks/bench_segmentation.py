@@ -27,7 +27,7 @@ from preshape.sensing.objects import ProceduralObject, procedural_set, sphere
 from preshape.sensing.scan import RangeScan, ScanSet
 from preshape.sensing.scenes import scan_scene
 from preshape.sensing.striper import scan_object
-from timing import median_cpu_seconds, median_seconds, report
+from timing import median_seconds, median_wall_and_cpu, report
 
 MIN_AREA = 200e-6  # m²
 # Surfaces whose normal is further than about 75 degrees from the ray are reported apart.
@@ -142,18 +142,18 @@ def timing() -> None:
     worst = worst_cpu = 0.0
     for obj in procedural_set():
         view = fitted_view(obj, (100, 100), 1e-3)
-        seconds = median_seconds(lambda v=view: segment(ScanSet(views=(v,))), repeat=20)
-        cpu = median_cpu_seconds(lambda v=view: segment(ScanSet(views=(v,))), repeat=20)
+        seconds, cpu = median_wall_and_cpu(
+            lambda v=view: segment(ScanSet(views=(v,))), repeat=20, warmup=2
+        )
         report(f"segment one 100x100 view: {obj.name}", seconds)
         print(f"    CPU median {cpu * 1e3:.3f} ms")
         worst, worst_cpu = max(worst, seconds), max(worst_cpu, cpu)
     report("segment one 100x100 view: slowest object", worst)
     print(f"    slowest CPU median {worst_cpu * 1e3:.3f} ms")
     scans = scan_scene("cuboid")
-    report(
-        "segment the cuboid scene (two views)", median_seconds(lambda: segment(scans), repeat=20)
-    )
-    print(f"    CPU median {median_cpu_seconds(lambda: segment(scans), repeat=20) * 1e3:.3f} ms")
+    wall, cpu = median_wall_and_cpu(lambda: segment(scans), repeat=20, warmup=2)
+    report("segment the cuboid scene (two views)", wall)
+    print(f"    CPU median {cpu * 1e3:.3f} ms")
     stage = [segment(scans).timings["features"] for _ in range(20)]
     report("    of which the features stage", float(np.median(stage)))
     obj = sphere(0.03)

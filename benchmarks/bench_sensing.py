@@ -18,15 +18,16 @@ from preshape.sensing.objects import cuboid, procedural_set, sphere
 from preshape.sensing.scan import ScanSet
 from preshape.sensing.scenes import scan_scene
 from preshape.sensing.striper import scan_mesh, scan_object
-from timing import median_cpu_seconds, median_seconds, report
+from timing import median_seconds, median_wall_and_cpu, report
 
 # Looking straight down from 0.5 m; with no margin a 99 mm footprint gives a 100 x 100 grid.
 DOWN = np.array([[1.0, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, 0.5], [0, 0, 0, 1]])
 
 
 def _both(label: str, fn: Callable[[], object], *, repeat: int = 20) -> None:
-    report(label, median_seconds(fn, repeat=repeat))
-    print(f"    CPU median {median_cpu_seconds(fn, repeat=repeat) * 1e3:.3f} ms")
+    wall, cpu = median_wall_and_cpu(fn, repeat=repeat, warmup=2)
+    report(label, wall)
+    print(f"    CPU median {cpu * 1e3:.3f} ms")
 
 
 def main() -> None:

@@ -14,7 +14,7 @@ from preshape.planning import plan, plan_to_dict
 from preshape.sensing.scenes import scene_names
 from preshape.sim import grasp_from_plan, load_object, make_simulation, run_trial
 from preshape.sim.verification import verify
-from timing import median_cpu_seconds, median_seconds, report
+from timing import median_wall_and_cpu, report
 
 TASKS = ("precision", "lateral", "manipulation")
 
@@ -34,8 +34,9 @@ def main() -> None:
                 for gravity in (False, True):
                     fn = partial(run_trial, sim, grasp, gravity=gravity)
                     label = f"run_trial {scene} {task} ({'with' if gravity else 'no'} gravity test)"
-                    report(label, median_seconds(fn, repeat=5))
-                    report(f"{label} [cpu]", median_cpu_seconds(fn, repeat=5))
+                    wall, cpu = median_wall_and_cpu(fn, repeat=5, warmup=2)
+                    report(label, wall)
+                    report(f"{label} [cpu]", cpu)
             result = verify(data, obj, trials=10, wrist_error=0.01, seed=0)
             zero = result.trials[0]
             gravity = "-" if zero.gravity is None else f"{sum(zero.gravity)}/6"

@@ -4,31 +4,42 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 
-def _median(
-    fn: Callable[[], object], clock: Callable[[], float], *, repeat: int, warmup: int
-) -> float:
+def _medians(
+    fn: Callable[[], object],
+    clocks: Sequence[Callable[[], float]],
+    *,
+    repeat: int,
+    warmup: int,
+) -> list[float]:
+    """Per clock, the median time of ``fn()`` over ``repeat`` runs after ``warmup`` runs;
+    every clock reads the same runs."""
     for _ in range(warmup):
         fn()
-    times = []
+    times: list[list[float]] = [[] for _ in clocks]
     for _ in range(repeat):
-        start = clock()
+        starts = [clock() for clock in clocks]
         fn()
-        times.append(clock() - start)
-    return statistics.median(times)
+        for kept, clock, start in zip(times, clocks, starts, strict=True):
+            kept.append(clock() - start)
+    return [statistics.median(kept) for kept in times]
 
 
 def median_seconds(fn: Callable[[], object], *, repeat: int = 20, warmup: int = 2) -> float:
     """Median wall-clock time of ``fn()`` in seconds over ``repeat`` runs, after ``warmup`` runs."""
-    return _median(fn, time.perf_counter, repeat=repeat, warmup=warmup)
+    return _medians(fn, (time.perf_counter,), repeat=repeat, warmup=warmup)[0]
 
 
-def median_cpu_seconds(fn: Callable[[], object], *, repeat: int = 20) -> float:
-    """Median CPU time of this process (``time.process_time``) in seconds over ``repeat`` runs
-    of ``fn()``: unlike wall time, not inflated by other work on a shared machine."""
-    return _median(fn, time.process_time, repeat=repeat, warmup=0)
+def median_wall_and_cpu(
+    fn: Callable[[], object], *, repeat: int = 20, warmup: int = 1
+) -> tuple[float, float]:
+    """Median wall-clock and CPU times (s) of the same ``repeat`` runs of ``fn()``, after
+    ``warmup`` runs; the CPU time (``time.process_time``), unlike wall time, is not inflated
+    by other work on a shared machine."""
+    wall, cpu = _medians(fn, (time.perf_counter, time.process_time), repeat=repeat, warmup=warmup)
+    return wall, cpu
 
 
 def report(label: str, seconds: float) -> None:
