@@ -234,24 +234,21 @@ def plan_features(
         # and with other abductions.
         if not any(isinstance(result, Grasp) for result in results):
             failed = [
-                (gset, first.result, first.height, first.abduction)
+                _failed(gset, first.result, first, context)
                 for gset, first in zip(sets, firsts, strict=True)
                 if isinstance(first.result, str)
             ]
             nearest: list[_Ground | None] = [None] * len(failed)
             retried: list[Grasp | _Unplanned] = []
             for heights in (True, False):
-                retried = [
-                    _retry_set(gset, reason, h, d, context, heights=heights)
-                    for gset, reason, h, d in failed
-                ]
+                retried = [_retry_set(f, context, heights=heights) for f in failed]
                 nearest = _nearer(nearest, retried)
                 if any(isinstance(result, Grasp) for result in retried):
                     break
             else:
                 # Step 5's thumb contacts are central on the thumb's cut curve; where none
                 # of them grasps anywhere, contacts from end to end are tried.
-                retried = [_retry_thumb(gset, reason, h, context) for gset, reason, h, _ in failed]
+                retried = [_retry_thumb(f, context) for f in failed]
                 nearest = _nearer(nearest, retried)
             results = [
                 result if isinstance(result, Grasp) else result.reason + _ground_note(near, context)
@@ -409,18 +406,39 @@ def _ground_note(nearest: _Ground | None, context: _Context) -> str:
     )
 
 
-def _retry_set(
-    gset: GraspingSet,
-    first: str,
-    height: float,
-    abduction: float,
-    context: _Context,
-    *,
-    heights: bool,
-) -> Grasp | _Unplanned:
-    """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m)
-    and step 6's ``abduction`` (rad; NaN where no aperture was fitted), or ``first`` with
-    the try nearest to clearing the ground of those only the ground failed.
+class _Failed(NamedTuple):
+    """A set that gave no grasp where steps 4 and 6 put the aperture: the ``reason``, step
+    4's ``height`` (m; NaN where no height cuts its features), step 6's ``abduction`` (rad;
+    NaN where no aperture was fitted) and the ``others`` (K,) m heights to retry
+    (:func:`opposed_heights`; none where ``height`` is NaN)."""
+
+    gset: GraspingSet
+    reason: str
+    height: float
+    abduction: float
+    others: FloatArray
+
+
+def _failed(gset: GraspingSet, reason: str, first: _Planned, context: _Context) -> _Failed:
+    """``gset``'s first try, which failed for ``reason``, with the heights to retry it at."""
+    others = (
+        np.zeros(0)
+        if math.isnan(first.height)
+        else opposed_heights(
+            gset,
+            context.features,
+            context.hand,
+            first.height,
+            context.scene.ground_z,
+            context.options,
+        )
+    )
+    return _Failed(gset, reason, first.height, first.abduction, others)
+
+
+def _retry_set(failed: _Failed, context: _Context, *, heights: bool) -> Grasp | _Unplanned:
+    """A grasp of a set that gave none where steps 4 and 6 put the aperture, or its first
+    reason with the try nearest to clearing the ground of those only the ground failed.
 
     Most often a corner of the wrist error box lifts a digit over a small face or shifts it
     beside one. With ``heights`` the other heights of the feasible range are tried, nearest
@@ -431,19 +449,17 @@ def _retry_set(
     also clear the ground by ``ground_clearance`` more than the box's half-height; one of
     the paper's own step 4 is taken as the paper would.
     """
+    gset, first, height, abduction, others = failed
     if math.isnan(height):
         return _Unplanned(first, None)
-    features, hand, _, _, scene, error, options = context
+    hand, error, options = context.hand, context.error, context.options
     note = (
         f"; step 4's aperture plane at {height * 1e3:.1f} mm with step 6's abduction "
         f"gave no grasp ({first})"
     )
     tries: list[_Try] = []
     if heights:
-        tries = [
-            _Try(h, options)
-            for h in opposed_heights(gset, features, hand, height, scene.ground_z, options)
-        ]
+        tries = [_Try(float(h), options) for h in others]
     elif error[2] > 0:
         # Step 4 as the paper has it, at the middle of the range, and its abductions.
         middle = _plan_at(gset, context, lift=False)
@@ -468,13 +484,10 @@ def _retry_set(
     return _noted(found.grasp[0], note)
 
 
-def _retry_thumb(
-    gset: GraspingSet, first: str, height: float, context: _Context
-) -> Grasp | _Unplanned:
-    """A grasp of a set that gave none (``first``, the reason) at step 4's ``height`` (m; NaN
-    where no height cuts its features), nor in :func:`_retry_set`'s tries, with the thumb's
-    contact elsewhere on its cut curve; or ``first`` with the try nearest to clearing the
-    ground of those only the ground failed.
+def _retry_thumb(failed: _Failed, context: _Context) -> Grasp | _Unplanned:
+    """A grasp of a set that gave none where steps 4 and 6 put the aperture, nor in
+    :func:`_retry_set`'s tries, with the thumb's contact elsewhere on its cut curve; or its
+    first reason with the try nearest to clearing the ground of those only the ground failed.
 
     Step 5 takes the thumb's contact among the central points of its cut curve, yet under
     the wrist error box a contact nearer one end can be the one every corner still meets
@@ -484,11 +497,11 @@ def _retry_thumb(
     preshape also clears the ground with the palm the box's half-height low is taken, its
     note saying where the thumb was put, at what height, and what was tried before.
     """
-    features, hand, _, _, scene, error, options = context
+    gset, first, height, _, others = failed
+    error, options = context.error, context.options
     if math.isnan(height) or options.other_thumb_contacts == 0:
         return _Unplanned(first, None)
     fractions = nearest_first(np.linspace(0.0, 1.0, options.other_thumb_contacts), 0.5)
-    others = opposed_heights(gset, features, hand, height, scene.ground_z, options)
     found = _first_grasp(
         gset,
         context,
