@@ -31,12 +31,17 @@ def _placed(part: ProceduralObject, *, x: float = 0.0, z: float = 0.0) -> Proced
 
 
 def test_the_lever_arm_is_the_distance_from_the_centroid_to_the_grasp_axis() -> None:
-    # Thumb at the origin, fingers at x = 40 mm either side of the x axis: the axis is x.
+    # Thumb at the origin, fingers at x = 40 mm either side of the x axis: the axis runs
+    # along x from 0 to 40 mm.
     contacts = np.array([[0.0, 0.0, 0.02], [0.04, 0.01, 0.02], [0.04, -0.01, 0.03]])
     points = np.array([[0.01, 0.02, 0.0], [0.03, 0.04, 0.05]])  # centroid (0.02, 0.03)
     assert centre_offset(contacts, points) == pytest.approx(0.03)
-    # A centroid on the axis, even beyond the contacts, costs nothing.
-    assert centre_offset(contacts, np.array([[0.09, 0.0, 0.04]])) == pytest.approx(0.0)
+    # A centroid on the axis between the contacts costs nothing; beyond the fingers, as when
+    # one wall of a bowl is pinched, its distance from them.
+    assert centre_offset(contacts, np.array([[0.03, 0.0, 0.04]])) == pytest.approx(0.0)
+    assert centre_offset(contacts, np.array([[0.09, 0.0, 0.04]])) == pytest.approx(0.05)
+    # Beyond the thumb, from the thumb's contact: 30 mm back and 40 mm aside.
+    assert centre_offset(contacts, np.array([[-0.03, 0.04, 0.0]])) == pytest.approx(0.05)
 
 
 @settings(deadline=None, derandomize=True, max_examples=25)

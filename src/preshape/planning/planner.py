@@ -698,18 +698,19 @@ def _plan_at(
 
 def centre_offset(contacts: FloatArray, points: FloatArray) -> float:
     """Horizontal distance (m) from the centroid of the ``points`` (N, 3) m seen of the
-    object to the grasp axis, the line through the thumb's contact ``contacts[0]`` and the
-    mean of the fingers' ``contacts[1:]`` (3, 3) m: the lever arm of the object's weight
-    about the axis the grasp turns on most easily (the thumb and the fingers hold it there
-    by the friction of their tips alone), the scanned points' centroid standing in for the
-    centre of mass."""
+    object to the grasp axis, the segment from the thumb's contact ``contacts[0]`` to the
+    mean of the fingers' ``contacts[1:]`` (3, 3) m, the scanned points' centroid standing in
+    for the centre of mass. Beside the segment it is the lever arm of the weight about the
+    axis the grasp turns on most easily (the thumb and the fingers hold it there by the
+    friction of their tips alone); beyond an end of it, as when a thin wall is pinched far
+    from the middle of a bowl, the weight turns the object about the pinch, which holds it
+    by the friction of contacts only the wall's thickness apart."""
     thumb = contacts[0, :2]
     axis = np.mean(contacts[1:, :2], axis=0) - thumb
     offset = np.mean(points[:, :2], axis=0) - thumb
-    length = float(np.hypot(axis[0], axis[1]))
-    if length == 0.0:
-        return float(np.hypot(offset[0], offset[1]))
-    return abs(float(axis[0] * offset[1] - axis[1] * offset[0])) / length
+    length2 = float(axis @ axis)
+    along = float(np.clip(offset @ axis / length2, 0.0, 1.0)) if length2 > 0.0 else 0.0
+    return float(np.linalg.norm(offset - along * axis))
 
 
 def _ground_shortfall(

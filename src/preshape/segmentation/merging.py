@@ -8,7 +8,8 @@ silhouette, where neither sees it). Groups grow by union-find, each merge checke
 to all the members of both groups. Curved groups seen from different views get
 ``cross_view_slack`` times the RMS limit: a real curved surface (a can, a fruit) departs
 from one quadric more over both of its sides than over the one a view sees, and without the
-merge neither side alone opposes anything.
+merge neither side alone opposes anything. Curved groups whose normals face opposite ways
+along the fitted surface's normals stay apart: the inside and the outside of a thin wall.
 """
 
 from __future__ import annotations
@@ -83,12 +84,13 @@ def merge_patches(
             ri, rj = root(i), root(j)
             both = members[ri] + members[rj]
             union = np.concatenate([pts[k] for k in both])
+            union_normals = np.concatenate([nrm[k] for k in both])
             # The largest member's model, where of the same kind, starts an iterative fit.
             largest = max(both, key=lambda k: int(patches[k].mask.sum()))
             surface = fit(
                 ORDER[max(orders[k] for k in both)],
                 union,
-                np.concatenate([nrm[k] for k in both]),
+                union_normals,
                 initial=patches[largest].surface,
             )
             limit = rms_limit(np.concatenate([sig[k] for k in both]), fit_sigmas)
@@ -98,6 +100,13 @@ def merge_patches(
                 limit *= cross_view_slack
             if isinstance(surface, FitFailure) or rms(surface, union) > limit:
                 continue
+            if orders[i] > 0:
+                # The inside and the outside of a thin wall (a bowl's) are two surfaces,
+                # however well one quadric fits both: their normals face opposite ways.
+                facing = np.einsum("ij,ij->i", union_normals, surface.normals_at(union))
+                split = sum(len(pts[k]) for k in members[ri])
+                if float(facing[:split].mean()) * float(facing[split:].mean()) < 0.0:
+                    continue
             parent[rj] = ri
             members[ri] = both
     return [sorted(members[i]) for i in range(n) if root(i) == i]
