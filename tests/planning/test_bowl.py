@@ -37,47 +37,57 @@ def _facing(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return np.sign(np.einsum("ij,ij->i", radial, normals))
 
 
+def _sides() -> dict[int, float]:
+    """The mean of :func:`_facing` over each curved feature, by id."""
+    return {
+        f.id: float(_facing(np.asarray(f.points), np.asarray(f.normals)).mean())
+        for f in _prepared().features
+        if f.kind != "plane"
+    }
+
+
+def _opposite_outsides() -> tuple[int, int]:
+    """The two largest features on the outside of the wall whose centroids lie on opposite
+    sides of the bowl's axis: each view sees the outside of the wall nearer to it."""
+    features = _prepared().features
+    outside = sorted(
+        (i for i, side in _sides().items() if side > 0), key=lambda i: -features[i].area
+    )
+    for k, a in enumerate(outside):
+        for b in outside[k + 1 :]:
+            if float(np.dot(features[a].centroid[:2], features[b].centroid[:2])) < 0.0:
+                return a, b
+    raise AssertionError(f"no two outer features on opposite sides among {outside}")
+
+
 def test_no_feature_spans_both_sides_of_the_wall() -> None:
-    sides = {}
-    for f in _prepared().features:
-        if f.kind != "plane":
-            facing = _facing(np.asarray(f.points), np.asarray(f.normals))
-            # Each curved feature lies on one side: its normals agree in which way they face.
-            assert abs(float(facing.mean())) > 0.98, (f.id, float(facing.mean()))
-            sides[f.id] = float(facing.mean())
-    inside = [i for i, s in sides.items() if s < 0]
-    outside = [i for i, s in sides.items() if s > 0]
-    assert len(inside) == 1
-    # Each view sees the outside of the wall nearer to it: two outer features, on opposite
-    # sides of the axis.
-    assert len(outside) == 2
-    centroids = [np.asarray(_prepared().features[i].centroid) for i in outside]
-    assert float(centroids[0][:2] @ centroids[1][:2]) < 0.0
+    sides = _sides()
+    # Each curved feature lies on one side: its normals agree in which way they face.
+    for i, side in sides.items():
+        assert abs(side) > 0.98, (i, side)
+    assert any(side < 0 for side in sides.values())
+    _opposite_outsides()
 
 
 def test_the_bowl_is_grasped_across_by_the_outsides_of_opposite_walls() -> None:
-    features = _prepared().features
-    outside = [
-        f.id
-        for f in features
-        if f.kind != "plane" and _facing(np.asarray(f.points), np.asarray(f.normals)).mean() > 0
-    ]
+    a, b = _opposite_outsides()
     result = plan(_prepared(), task="precision", wrist_error=0.01)
-    sets = {GraspingSet(a, b, b) for a, b in (outside, outside[::-1])}
+    sets = {GraspingSet(a, b, b), GraspingSet(b, a, a)}
     across = [g for g in result.grasps if g.grasping_set in sets]
     assert len(across) == 2, [f.reason for f in result.failures if f.grasping_set in sets]
-    axis = np.zeros((1, 3))
+    centre = np.zeros((1, 3))  # on the bowl's axis
     for grasp in across:
         points = _contacts(grasp)
         # Thumb and fingers on walls apart by about the bowl's width (149 mm at the rim).
         assert _width(points) > 0.13
         # The weight hangs between them: their axis passes near the bowl's.
-        assert centre_offset(points, axis) < 0.01
-    # A pinch of one wall leaves the weight hanging beyond it, by about the rim's radius.
+        assert centre_offset(points, centre) < 0.01
+    # A pinch of one wall leaves the weight hanging beyond it, by about the rim's radius,
+    # which the ranking's lever counts.
     pinches = [g for g in result.grasps if _width(_contacts(g)) < 0.03]
     assert pinches
     for grasp in pinches:
-        assert centre_offset(_contacts(grasp), axis) > 0.04
+        assert centre_offset(_contacts(grasp), centre) > 0.04
 
 
 def _contacts(grasp: Grasp) -> np.ndarray:

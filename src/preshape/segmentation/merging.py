@@ -8,8 +8,8 @@ silhouette, where neither sees it). Groups grow by union-find, each merge checke
 to all the members of both groups. Curved groups seen from different views get
 ``cross_view_slack`` times the RMS limit: a real curved surface (a can, a fruit) departs
 from one quadric more over both of its sides than over the one a view sees, and without the
-merge neither side alone opposes anything. Curved groups whose normals face opposite ways
-along the fitted surface's normals stay apart: the inside and the outside of a thin wall.
+merge neither side alone opposes anything. Groups whose normals face opposite ways along the
+fitted surface's normals stay apart: the inside and the outside of a thin wall.
 """
 
 from __future__ import annotations
@@ -27,6 +27,10 @@ _NEAR_PIXELS = 3.0
 _MAX_POINTS = 800
 # Planes further apart in direction than this (cos of 10 degrees) are not tried as one.
 _PLANE_COS = float(np.cos(np.radians(10.0)))
+# Groups whose normals face along the fitted surface's by a mean cosine beyond this, one
+# each way, are the two sides of a wall; a group of about tangent normals (a silhouette's)
+# decides nothing.
+_SIDE = 0.5
 
 
 def _sample(arr: FloatArray, limit: int) -> FloatArray:
@@ -100,13 +104,13 @@ def merge_patches(
                 limit *= cross_view_slack
             if isinstance(surface, FitFailure) or rms(surface, union) > limit:
                 continue
-            if orders[i] > 0:
-                # The inside and the outside of a thin wall (a bowl's) are two surfaces,
-                # however well one quadric fits both: their normals face opposite ways.
-                facing = np.einsum("ij,ij->i", union_normals, surface.normals_at(union))
-                split = sum(len(pts[k]) for k in members[ri])
-                if float(facing[:split].mean()) * float(facing[split:].mean()) < 0.0:
-                    continue
+            # The inside and the outside of a thin wall (a bowl's, a lid's) are two surfaces,
+            # however well one model fits both: their normals face opposite ways along it.
+            facing = np.einsum("ij,ij->i", union_normals, surface.normals_at(union))
+            split = sum(len(pts[k]) for k in members[ri])
+            sides = float(facing[:split].mean()), float(facing[split:].mean())
+            if min(sides) < -_SIDE and max(sides) > _SIDE:
+                continue
             parent[rj] = ri
             members[ri] = both
     return [sorted(members[i]) for i in range(n) if root(i) == i]
