@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from preshape.segmentation import segment
+from preshape.segmentation import SegmentOptions, segment
 from preshape.segmentation.hoover import hoover_compare
+from preshape.segmentation.view import prepare_view
 from preshape.sensing.objects import ProceduralObject, cuboid, cylinder
 from preshape.sensing.scan import Intrinsics, RangeScan
 from preshape.sensing.striper import view_poses
@@ -63,3 +64,31 @@ def test_depth_camera_view_is_segmented_into_its_surfaces(
         else:
             assert float(found.params["radius"]) == pytest.approx(0.025, rel=0.03)
     assert result.under == ()
+
+
+def test_normals_face_the_camera_far_off_its_axis() -> None:
+    # A face seen 30 degrees off the optical axis, its normal 80 degrees from the axis (+z
+    # of the sensor) and so with a component along it, away from the camera: the face still
+    # turns to the camera, its normal 70 degrees from the reverse of the pixels' rays.
+    normal = np.array([-np.sin(np.radians(80.0)), 0.0, np.cos(np.radians(80.0))])
+    point = np.array([0.3 * np.tan(np.radians(30.0)), 0.0, 0.3])
+    k = Intrinsics(fx=120.0, fy=120.0, cx=79.5, cy=59.5)  # 67 degrees across
+    rows, cols = np.mgrid[0:120, 0:160].astype(np.float64)
+    rays = np.stack([(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones_like(cols)], axis=-1)
+    # Depth (sensor z) where each ray meets the face's plane; kept on a patch around the point.
+    depth = (point @ normal) / (rays @ normal)
+    hit = rays * depth[..., None]
+    depth = np.where(np.linalg.norm(hit - point, axis=-1) < 0.04, depth, np.nan)
+    assert np.all(np.einsum("ijk,k->ij", hit, normal)[np.isfinite(depth)] < 0)  # facing it
+    T = np.eye(4)
+    T[:3, 3] = [0.0, 0.0, 1.0]  # the sensor 1 m above the table, looking down
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    view = prepare_view(
+        RangeScan(depth=depth, T_world_sensor=T, depth_step=1e-5, intrinsics=k),
+        SegmentOptions(),
+    )
+    inner = view.surface
+    cosines = np.einsum("ijk,ijk->ij", view.normals, view.toward)[inner]
+    assert inner.sum() > 100
+    assert np.all(cosines > 0.0)
+    assert np.allclose(view.normals[inner], T[:3, :3] @ normal, atol=0.05)

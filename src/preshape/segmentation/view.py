@@ -150,15 +150,18 @@ def prepare_view(scan: RangeScan, options: SegmentOptions) -> ViewData:
             axis=-1,
         )
         n_s = np.cross(np.gradient(smoothed, axis=1), np.gradient(smoothed, axis=0))
-    # Towards the sensor: against the ray, whose direction is +z of the sensor.
-    n_s *= np.where(n_s[..., 2:3] > 0, -1.0, 1.0)
-    norm = np.linalg.norm(n_s, axis=-1, keepdims=True)
-    n_s = n_s / np.where(norm > 0, norm, 1.0)
     if scan.intrinsics is None:
-        toward = np.broadcast_to(-R[:, 2], raw.shape)
+        toward_s = np.broadcast_to(np.array([0.0, 0.0, -1.0]), raw.shape)
     else:
         finite = np.where(np.isfinite(raw), raw, 1.0)
-        toward = (-finite / np.linalg.norm(finite, axis=-1, keepdims=True)) @ R.T
+        toward_s = -finite / np.linalg.norm(finite, axis=-1, keepdims=True)
+    # Towards the sensor: against the pixel's own ray. A pinhole grid's rays spread from
+    # the optical axis, and far off it a steep face can be turned to the camera and still
+    # have a normal with a component along the axis, away from the camera.
+    n_s *= np.where(np.sum(n_s * toward_s, axis=-1, keepdims=True) < 0, -1.0, 1.0)
+    norm = np.linalg.norm(n_s, axis=-1, keepdims=True)
+    n_s = n_s / np.where(norm > 0, norm, 1.0)
+    toward = toward_s @ R.T
     points = raw @ R.T + t
     normals = n_s @ R.T
 
