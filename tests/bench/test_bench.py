@@ -278,3 +278,70 @@ def test_object_without_features_is_a_result_and_too_wide_or_low_is_skipped() ->
     low = run_object(BenchObject("flat", flat), CONFIG)
     assert "tips of hand 'paper' can take" in low["skipped"]
     assert low["results"] == []
+
+
+def _record(name: str, results: list[dict[str, object]], skipped: str | None = None) -> dict:
+    stages = {"sensing": 0.0, "segmentation": 0.0, "planning": 0.0, "simulation": 0.0}
+    return {
+        "object": name,
+        "group": "mesh",
+        "skipped": skipped,
+        "results": results,
+        "timings": stages,
+        "trial_seconds": [],
+    }
+
+
+def _trial(held: bool) -> dict[str, object]:
+    return {"held": held, "reason": "" if held else "dropped", "wrist_error": [0.0, 0.0, 0.0]}
+
+
+def test_report_gives_each_objects_outcome_and_the_ceiling_of_what_is_planned(
+    tmp_path: Path,
+) -> None:
+    # Two sets failed on "b", the first with a reason of its own that holds "; ".
+    first = "thumb 0, fingers 1+1: PROXIMAL: misses; DISTAL: meets the ground"
+    records = [
+        _record(
+            "a",
+            [
+                {
+                    "task": "precision",
+                    "variant": "planned",
+                    "strategy": "Precision-Proximal",
+                    "reason": "",
+                    "min_friction": 0.1,
+                    "trials": [_trial(True), _trial(True), _trial(False), _trial(True)],
+                }
+            ],
+        ),
+        _record(
+            "b",
+            [
+                {
+                    "task": "precision",
+                    "variant": "planned",
+                    "strategy": "",
+                    "reason": f"{first}; thumb 1, fingers 0+0: no height cuts it",
+                    "min_friction": None,
+                    "trials": [],
+                }
+            ],
+        ),
+        _record("c", [], skipped="too wide"),
+    ]
+    config = {"wrist_error": 0.01, "tasks": ["precision"], "trials": 3, "seed": 0}
+    summary = write_report(records, config, tmp_path)
+    assert summary["ceiling"] == pytest.approx(0.5)  # one attempt of two planned
+    # Two of three sampled trials held: a third of all sampled attempts' trials.
+    assert summary["variants"]["planned"]["sampled_all_attempts"] == pytest.approx(2 / 6)
+    assert summary["outcomes"] == {
+        "a": {"precision": {"strategy": "Precision-Proximal", "held": 2, "trials": 3}},
+        "b": {"precision": {"reason": first, "sets": 2}},
+    }
+    markdown = (tmp_path / "report.md").read_text()
+    assert "would hold 50.0% of all attempts" in markdown
+    assert "| a | Precision-Proximal 2/3 |" in markdown
+    assert "| b | no grasp |" in markdown
+    assert f"- b, precision: {first} (and 1 more)" in markdown
+    assert "| c |" not in markdown

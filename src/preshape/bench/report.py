@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,7 @@ SKIP_RULE = (
     "of the slab that cuts the features: no strategy's tips can reach it); the planner "
     "refuses such objects."
 )
+_SET = re.compile(r"; (?=thumb \d+, fingers \d+\+\d+: )")
 #: Edges (m) of the wrist-error bins, by the error's largest component.
 ERROR_BINS = (0.0, 0.0025, 0.005, 0.0075, 0.01)
 
@@ -71,12 +73,49 @@ def _variants(records: list[dict[str, Any]], wrist_error: float) -> dict[str, An
     return variants
 
 
+def _outcomes(records: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
+    """The planned variant per object and task: the strategy with its held and sampled trial
+    counts, or, where no grasp was planned, the reason (that of the first set that failed,
+    the rest being in the results file) and how many reasons it joined."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for rec in records:
+        if rec["skipped"]:
+            continue
+        for r in rec["results"]:
+            if r["variant"] != "planned":
+                continue
+            if r["trials"]:
+                sampled = r["trials"][1:]
+                entry = {
+                    "strategy": r["strategy"],
+                    "held": sum(t["held"] for t in sampled),
+                    "trials": len(sampled),
+                }
+            else:
+                # A plan's reason gives each failed set's, "thumb 0, fingers 1+1: ...", after
+                # "; " (which a set's own reason also holds, between its trajectories).
+                sets = _SET.split(r["reason"])
+                entry = {"reason": sets[0], "sets": len(sets)}
+            out.setdefault(rec["object"], {})[r["task"]] = entry
+    return out
+
+
+def _ceiling(variant: dict[str, Any]) -> float | None:
+    """The share of all attempts that would hold under error if every planned one held."""
+    if not variant["attempts"]:
+        return None
+    return float(variant["planned"] / variant["attempts"])
+
+
 def summarise(records: list[dict[str, Any]], *, wrist_error: float) -> dict[str, Any]:
     """Success rates per variant (at zero error, and under the sampled errors, of the grasps
     planned and of all object-task attempts counting "no grasp" as a failure), against the
-    wrist error, for all objects and per group; per strategy; and the objects skipped,
-    minimum friction values and stage times."""
+    wrist error, for all objects and per group; per strategy; the planned variant's outcome
+    per object and task (``outcomes``) and the rate under error of all attempts were every
+    planned one to hold (``ceiling``); and the objects skipped, minimum friction values and
+    stage times."""
     groups = sorted({rec.get("group", "mesh") for rec in records})
+    variants = _variants(records, wrist_error)
     strategies: dict[str, list[bool]] = {}
     for rec in records:
         for r in rec["results"]:
@@ -88,7 +127,9 @@ def summarise(records: list[dict[str, Any]], *, wrist_error: float) -> dict[str,
         "objects": len(records),
         "skipped": {rec["object"]: rec["skipped"] for rec in records if rec["skipped"]},
         "skip_rule": SKIP_RULE,
-        "variants": _variants(records, wrist_error),
+        "variants": variants,
+        "ceiling": _ceiling(variants["planned"]),
+        "outcomes": _outcomes(records),
         "groups": {
             g: _variants([r for r in records if r.get("group", "mesh") == g], wrist_error)
             for g in groups
@@ -138,6 +179,12 @@ def _markdown(summary: dict[str, Any], config: dict[str, Any]) -> str:
                 f"{percent(v['sampled_all_attempts'])} | {percent(v['gravity_zero_error'])} | "
                 f"{percent(v['gravity_sampled'])} |"
             )
+    lines += [
+        "",
+        "Were every planned grasp to hold under error, the planned variant would hold "
+        f"{percent(summary['ceiling'])} of all attempts: the attempts that plan nothing "
+        "set that ceiling.",
+    ]
     lines += ["", "| strategy | trials | held under error |", "| --- | --- | --- |"]
     for name, s in summary["strategies"].items():
         lines.append(f"| {name} | {s['trials']} | {percent(s['sampled'])} |")
@@ -155,11 +202,42 @@ def _markdown(summary: dict[str, Any], config: dict[str, Any]) -> str:
         f"Skip rule: {summary['skip_rule']}",
     ]
     lines += [f"- {name}: {why}" for name, why in summary["skipped"].items()]
+    lines += _outcome_lines(summary["outcomes"], config["tasks"])
     lines += [
         "",
         "Plots: success_vs_error.png, success_by_strategy.png, min_friction.png, stage_times.png.",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _outcome_lines(outcomes: dict[str, dict[str, dict[str, Any]]], tasks: list[str]) -> list[str]:
+    """The per-object table of the planned variant (held of the sampled trials, or "no
+    grasp"), then why each attempt that planned nothing did not."""
+    lines = [
+        "",
+        "Planned grasps per object, held under error:",
+        "",
+        "| object | " + " | ".join(tasks) + " |",
+        "| --- |" + " --- |" * len(tasks),
+    ]
+    unplanned = []
+    for name, by_task in outcomes.items():
+        cells = []
+        for task in tasks:
+            entry = by_task.get(task)
+            if entry is None:
+                cells.append("-")
+            elif "reason" in entry:
+                cells.append("no grasp")
+                more = f" (and {entry['sets'] - 1} more)" if entry["sets"] > 1 else ""
+                unplanned.append(f"- {name}, {task}: {entry['reason']}{more}")
+            else:
+                cells.append(f"{entry['strategy']} {entry['held']}/{entry['trials']}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    if unplanned:
+        lines += ["", "No grasp: the first failed set's reason (every one's is in results.jsonl):"]
+        lines += unplanned
+    return lines
 
 
 def _plots(summary: dict[str, Any], folder: Path) -> None:
