@@ -358,7 +358,7 @@ def _first_grasp(gset: GraspingSet, context: _Context, tries: Iterable[_Try]) ->
     its closure be longer (PROXIMAL opens the digits upwards where DISTAL, uncurling a
     preshape whose distal links point inwards, lowers the tips)."""
     half = 0.5 * context.options.height_step
-    ground = context.options.ground_clearance + context.error[2]
+    ground = _retry_ground_need(context)
     nearest: _Ground | None = None
     for attempt in tries:
         planned = _plan_at(
@@ -373,6 +373,12 @@ def _first_grasp(gset: GraspingSet, context: _Context, tries: Iterable[_Try]) ->
         if not math.isnan(planned.ground_gap):
             nearest = _farther(nearest, _Ground(planned.ground_gap, planned.height))
     return _Found(None, nearest)
+
+
+def _retry_ground_need(context: _Context) -> float:
+    """The gap (m) a retried grasp's expanded preshape must keep to the ground: the ground
+    clearance with the palm the wrist error box's half-height low."""
+    return context.options.ground_clearance + context.error[2]
 
 
 def _farther(one: _Ground | None, other: _Ground | None) -> _Ground | None:
@@ -397,7 +403,7 @@ def _ground_note(nearest: _Ground | None, context: _Context) -> str:
     """The failure's note on the retries the ground alone failed ("" when none)."""
     if nearest is None:
         return ""
-    need = context.options.ground_clearance + context.error[2]
+    need = _retry_ground_need(context)
     return (
         f"; of the retries, those that met the set under every corner of the "
         f"wrist error box opened into an expanded preshape at most {nearest.gap * 1e3:.1f} mm "
