@@ -120,26 +120,29 @@ def test_an_open_hand_drops_the_object(cuboid_plan: dict[str, Any], cuboid_sim: 
     assert result.gravity == (False,) * 6
 
 
-def test_a_palm_too_low_stalls_the_tips_on_the_ground_and_says_so(
+def test_tips_a_little_low_slide_along_the_table_and_a_palm_too_low_stalls_them_there(
     cuboid_plan: dict[str, Any], cuboid_sim: Simulation
 ) -> None:
-    # PROXIMAL closure lowers the tips to the aperture plane; with the palm lowered until the
+    # PROXIMAL closure lowers the tips to the aperture plane. With the palm lowered until the
     # tips' centres there are 1 mm less than a tip radius above the ground, they meet the
-    # table before the cuboid and stall on it, the expanded preshape starting clear.
+    # table before the cuboid: the table does not stop a digit, which keeps closing, pressed
+    # on the table, slides along it and grasps. 2.2 mm low (the expanded preshape still
+    # starting clear) friction holds them where they touched and the trial says so.
     _, grasp = grasp_from_plan(cuboid_plan)
     first = cuboid_plan["grasps"][0]
     assert first["trajectory"] == "proximal"
     radius = cuboid_sim.hand.tip_radii.max()
     T = grasp.T_world_palm.copy()
     T[2, 3] -= first["aperture_plane_z"] - (radius - 0.001)
+    slid = run_trial(cuboid_sim, replace(grasp, T_world_palm=T))
+    assert slid, slid.reason
+    assert slid.digits == ("thumb", "finger1", "finger2")
+    T[2, 3] -= 0.0012
     result = run_trial(cuboid_sim, replace(grasp, T_world_palm=T))
     assert not result
     assert result.digits == ()
     roles = "thumb, finger1, finger2"
     assert result.reason == f"digit missed: {roles} (stalled on the ground: {roles})"
-    # 3 mm higher the tips clear the table and hold the cuboid.
-    T[2, 3] += 0.003
-    assert run_trial(cuboid_sim, replace(grasp, T_world_palm=T))
 
 
 def test_a_preshape_inside_the_object_is_penetration_at_start(

@@ -53,7 +53,8 @@ class Protocol:
     """Timing and thresholds of a trial (SI: s, m, rad, rad/s).
 
     ``close_speed`` is the ramp of the driven joints' targets. A digit stalls when it touches
-    the object (or the ground) and its driven joint lags its target by ``stall_lag``: its
+    the object and its driven joint lags its target by ``stall_lag`` (the table does not stop
+    it: pressed on the table, it closes on, sliding along it where it can): its
     target is then set a squeeze torque beyond where it stopped, ``squeeze`` N·m plus
     ``squeeze_per_weight`` N·m per newton of the object's weight (its mass times g), at most
     the weakest digit's torque limit, and scaled for each digit by its actuator's torque limit
@@ -312,9 +313,8 @@ class _Run:
         return tuple(r for i, r in enumerate(_ROLES) if np.any(hits == i))
 
     def blocked(self) -> NDArray[np.bool_]:
-        """(n_digits,) bool in the hand's digit order: the digit touches the object or the
-        ground."""
-        touching: NDArray[np.bool_] = np.isin(self.digit_roles, self._hits(self.sim.geom_role < 0))
+        """(n_digits,) bool in the hand's digit order: the digit touches the object."""
+        touching: NDArray[np.bool_] = np.isin(self.digit_roles, self._hits(self.sim.object_geoms))
         return touching
 
     def close(self, protocol: Protocol) -> None:
