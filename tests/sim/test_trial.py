@@ -127,7 +127,9 @@ def test_tips_a_little_low_slide_along_the_table_and_a_palm_too_low_stalls_them_
     # tips' centres there are 1 mm less than a tip radius above the ground, they meet the
     # table before the cuboid: the table does not stop a digit, which keeps closing, pressed
     # on the table, slides along it and grasps. 2.2 mm low (the expanded preshape still
-    # starting clear) friction holds them where they touched and the trial says so.
+    # starting clear) friction holds them where they touched: there they stall, pressing on
+    # the table with the squeeze alone (not their full strength, to the end of the closing
+    # time), and the trial says so.
     _, grasp = grasp_from_plan(cuboid_plan)
     first = cuboid_plan["grasps"][0]
     assert first["trajectory"] == "proximal"
@@ -138,7 +140,13 @@ def test_tips_a_little_low_slide_along_the_table_and_a_palm_too_low_stalls_them_
     assert slid, slid.reason
     assert slid.digits == ("thumb", "finger1", "finger2")
     T[2, 3] -= 0.0012
-    result = run_trial(cuboid_sim, replace(grasp, T_world_palm=T))
+    jammed = replace(grasp, T_world_palm=T)
+    data = closed_grasp(cuboid_sim, jammed)
+    squeeze = 1.0 + 0.2 * cuboid_sim.object.mass * 9.81
+    for digit, scale in (("thumb", 2.0), ("finger1", 1.0), ("finger2", 1.0)):
+        assert 0.0 < data.actuator(f"{digit}_proximal").force[0] <= scale * squeeze
+    assert data.time < Protocol().close_time
+    result = run_trial(cuboid_sim, jammed)
     assert not result
     assert result.digits == ()
     roles = "thumb, finger1, finger2"

@@ -52,15 +52,15 @@ _ROLES = ("thumb", "finger1", "finger2")
 class Protocol:
     """Timing and thresholds of a trial (SI: s, m, rad, rad/s).
 
-    ``close_speed`` is the ramp of the driven joints' targets. A digit stalls when it touches
-    the object and its driven joint lags its target by ``stall_lag`` (the table does not stop
-    it: pressed on the table, it closes on, sliding along it where it can): its
-    target is then set a squeeze torque beyond where it stopped, ``squeeze`` N·m plus
-    ``squeeze_per_weight`` N·m per newton of the object's weight (its mass times g), at most
-    the weakest digit's torque limit, and scaled for each digit by its actuator's torque limit
-    over the weakest digit's (so a thumb of twice a finger's limit squeezes as hard as the two
-    fingers it opposes). Closure ends
-    when every digit has stalled or rests at its joint limit (slower than ``stall_speed``), or
+    ``close_speed`` is the ramp of the driven joints' targets. A digit stalls when its driven
+    joint lags its target by ``stall_lag`` and it touches the object, or touches the table and
+    moves slower than ``stall_speed`` (pressed on the table, it closes on, sliding along it
+    where friction lets it): its target is then set a squeeze torque beyond where it stopped,
+    ``squeeze`` N·m plus ``squeeze_per_weight`` N·m per newton of the object's weight (its
+    mass times g), at most the weakest digit's torque limit, and scaled for each digit by its
+    actuator's torque limit over the weakest digit's (so a thumb of twice a finger's limit
+    squeezes as hard as the two fingers it opposes). Closure ends when every digit has stalled
+    or rests at its joint limit (slower than ``stall_speed``), or
     after ``close_time``; the squeeze lasts ``squeeze_time``.
     """
 
@@ -305,16 +305,22 @@ class _Run:
         hits: NDArray[np.int_] = np.concatenate([role[g1][other[g2]], role[g2][other[g1]]])
         return hits
 
+    def _others(self, ground: bool) -> NDArray[np.bool_]:
+        """(ngeom,) bool: the object's geoms, or with ``ground`` the ground's."""
+        if ground:
+            ground_geoms: NDArray[np.bool_] = (self.sim.geom_role < 0) & ~self.sim.object_geoms
+            return ground_geoms
+        return self.sim.object_geoms
+
     def touching(self, *, ground: bool = False) -> tuple[str, ...]:
         """Roles whose digits touch the object (with ``ground``, the ground instead)."""
-        role = self.sim.geom_role
-        other = (role < 0) & ~self.sim.object_geoms if ground else self.sim.object_geoms
-        hits = self._hits(other)
+        hits = self._hits(self._others(ground))
         return tuple(r for i, r in enumerate(_ROLES) if np.any(hits == i))
 
-    def blocked(self) -> NDArray[np.bool_]:
-        """(n_digits,) bool in the hand's digit order: the digit touches the object."""
-        touching: NDArray[np.bool_] = np.isin(self.digit_roles, self._hits(self.sim.object_geoms))
+    def blocked(self, *, ground: bool = False) -> NDArray[np.bool_]:
+        """(n_digits,) bool in the hand's digit order: the digit touches the object (with
+        ``ground``, the ground instead)."""
+        touching: NDArray[np.bool_] = np.isin(self.digit_roles, self._hits(self._others(ground)))
         return touching
 
     def close(self, protocol: Protocol) -> None:
@@ -332,10 +338,14 @@ class _Run:
         for _ in range(round(protocol.close_time / dt)):
             moving = ~stopped
             target[moving] = np.minimum(target[moving] + protocol.close_speed * dt, self.upper)
-            # A digit held back by a contact lags its target: it stops there and squeezes,
-            # its servo keeping its stiffness about a target `offset` beyond.
+            # A digit held back by the object lags its target: it stops there and squeezes,
+            # its servo keeping its stiffness about a target `offset` beyond. One held back by
+            # the table stops only when friction holds it still: pressed on the table, it
+            # slides along it where it can.
             q = d.qpos[self.qpos]
-            lagging = moving & (target - q > protocol.stall_lag) & self.blocked()
+            still = np.abs(d.qvel[self.dofs]) < protocol.stall_speed
+            held_back = self.blocked() | (still & self.blocked(ground=True))
+            lagging = moving & (target - q > protocol.stall_lag) & held_back
             target[lagging] = np.minimum(q[lagging] + offset[lagging], self.upper)
             stopped |= lagging
             at_limit = (target >= self.upper) & (np.abs(d.qvel[self.dofs]) < protocol.stall_speed)
