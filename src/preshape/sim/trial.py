@@ -348,7 +348,7 @@ class _Run:
             lagging = moving & (target - q > protocol.stall_lag) & held_back
             target[lagging] = np.minimum(q[lagging] + offset[lagging], self.upper)
             stopped |= lagging
-            at_limit = (target >= self.upper) & (np.abs(d.qvel[self.dofs]) < protocol.stall_speed)
+            at_limit = (target >= self.upper) & still
             d.ctrl[self.actuators] = target
             mujoco.mj_step(m, d)
             if np.all(stopped | at_limit):
