@@ -276,6 +276,7 @@ class _Run:
         self.upper = hand.joints[driver].upper
         roles = hand.role_indices
         self.digit_roles = np.array([_ROLES.index(r) for r in sorted(roles, key=roles.__getitem__)])
+        self.table_geoms = (sim.geom_role < 0) & ~sim.object_geoms
         mujoco.mj_forward(m, d)
 
     def contacts(self) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -298,30 +299,23 @@ class _Run:
         name = self.model.geom(int(hand_geom[worst])).name
         return f"penetration at start: {name} {-dist[worst] * 1e3:.1f} mm inside {what}"
 
-    def _hits(self, other: NDArray[np.bool_]) -> NDArray[np.int_]:
-        """Roles of the hand geoms in contact with a geom marked in ``other`` (per geom)."""
+    def _hits(self, *others: NDArray[np.bool_]) -> list[NDArray[np.int_]]:
+        """Per geom mask of ``others``, the roles of the hand geoms in contact with a geom it
+        marks (per contact), from one reading of the contacts."""
         g1, g2, _ = self.contacts()
         role = self.sim.geom_role
-        hits: NDArray[np.int_] = np.concatenate([role[g1][other[g2]], role[g2][other[g1]]])
-        return hits
-
-    def _others(self, ground: bool) -> NDArray[np.bool_]:
-        """(ngeom,) bool: the object's geoms, or with ``ground`` the ground's."""
-        if ground:
-            ground_geoms: NDArray[np.bool_] = (self.sim.geom_role < 0) & ~self.sim.object_geoms
-            return ground_geoms
-        return self.sim.object_geoms
+        return [np.concatenate([role[g1][other[g2]], role[g2][other[g1]]]) for other in others]
 
     def touching(self, *, ground: bool = False) -> tuple[str, ...]:
         """Roles whose digits touch the object (with ``ground``, the ground instead)."""
-        hits = self._hits(self._others(ground))
+        (hits,) = self._hits(self.table_geoms if ground else self.sim.object_geoms)
         return tuple(r for i, r in enumerate(_ROLES) if np.any(hits == i))
 
-    def blocked(self, *, ground: bool = False) -> NDArray[np.bool_]:
-        """(n_digits,) bool in the hand's digit order: the digit touches the object (with
-        ``ground``, the ground instead)."""
-        touching: NDArray[np.bool_] = np.isin(self.digit_roles, self._hits(self._others(ground)))
-        return touching
+    def blocked(self) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        """(n_digits,) bool each, in the hand's digit order: the digits touching the object,
+        and those touching the ground."""
+        on_object, on_ground = self._hits(self.sim.object_geoms, self.table_geoms)
+        return np.isin(self.digit_roles, on_object), np.isin(self.digit_roles, on_ground)
 
     def close(self, protocol: Protocol) -> None:
         m, d = self.model, self.data
@@ -344,7 +338,8 @@ class _Run:
             # slides along it where it can.
             q = d.qpos[self.qpos]
             still = np.abs(d.qvel[self.dofs]) < protocol.stall_speed
-            held_back = self.blocked() | (still & self.blocked(ground=True))
+            on_object, on_ground = self.blocked()
+            held_back = on_object | (still & on_ground)
             lagging = moving & (target - q > protocol.stall_lag) & held_back
             target[lagging] = np.minimum(q[lagging] + offset[lagging], self.upper)
             stopped |= lagging
