@@ -60,6 +60,16 @@ def test_more_friction_never_lowers_epsilon(grasps: SimpleNamespace, seed: int, 
     assert bool(low) == bool(force_closure(points, normals, mu=0.5))
 
 
+@settings(deadline=None, derandomize=True, max_examples=60)
+@given(seed=st.integers(0, 10_000), mu=st.sampled_from([0.1, 0.3, 0.5, 1.0]))
+def test_three_contacts_have_positive_epsilon_exactly_in_force_closure(
+    grasps: SimpleNamespace, seed: int, mu: float
+) -> None:
+    """The planner reports force closure as ε > 0 (the structured three-contact hull)."""
+    points, normals = grasps.random_grasp(seed, 3)
+    assert bool(epsilon(points, normals, mu=mu)) == bool(force_closure(points, normals, mu=mu))
+
+
 @settings(deadline=None, derandomize=True, max_examples=6)
 @given(seed=st.integers(0, 10_000))
 def test_l1_space_inside_linf_space_inside_n_times_l1(grasps: SimpleNamespace, seed: int) -> None:

@@ -71,7 +71,7 @@ from preshape.planning.sets import (
     opposed_counts,
     prepared,
 )
-from preshape.quality import epsilon, force_closure, min_friction
+from preshape.quality import epsilon, min_friction
 from preshape.segmentation import SegmentOptions, segment
 from preshape.sensing.fusion import TABLE_HEIGHT, fuse
 from preshape.sensing.readers import read_input
@@ -659,13 +659,14 @@ def _plan_at(
     normals = np.array([c.normal for c in contacts])
     # In the plane of the contacts, as the paper limits its stability analysis to the plane.
     friction = min_friction(points, normals, planar=True, tol=1e-5)
-    closed = force_closure(points, normals, mu=options.friction)
+    # ε > 0 exactly when the origin is inside the hull of the primitive wrenches, which is
+    # force closure with the same cones: no linear program of its own.
     eps = epsilon(points, normals, mu=options.friction)
     deviation = float(np.mean(task_deviation(hand, task, chosen.grasp)))
     mu = friction.mu if friction else math.inf
     quality = Quality(
         min_friction=float(mu),
-        force_closure=bool(closed),
+        force_closure=bool(eps),
         epsilon=float(eps.epsilon),
         friction=options.friction,
     )

@@ -29,6 +29,9 @@ NORMS = ("L1", "Linf")
 #: Joggled input: the primitive wrenches of a contact lie in a common low-dimensional flat,
 #: which qhull otherwise resolves by slow facet merging; joggling costs ~1e-10 in ε.
 QHULL_OPTIONS = "QJ"
+#: Radii up to this are the origin on the wrench space's boundary, within rounding and the
+#: joggle: such a grasp is not in force closure, and its ε is 0.
+RADIUS_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -125,9 +128,10 @@ def epsilon(
         measures = three_contact_hull(generators)
     if measures is None:
         measures = _qhull_measures(cloud)
-    if measures.radius <= 0.0:
+    if measures.radius <= RADIUS_TOL:
+        where = "outside" if measures.radius < -RADIUS_TOL else "on the boundary of"
         return Epsilon(
-            0.0, measures.volume, "the origin is outside the grasp wrench space", norm, scale
+            0.0, measures.volume, f"the origin is {where} the grasp wrench space", norm, scale
         )
     return Epsilon(measures.radius, measures.volume, "", norm, scale)
 
