@@ -56,6 +56,8 @@ def test_table_and_files(cuboid_run: tuple[Path, Run]) -> None:
         ]
         assert float(row[6]) == pytest.approx(grasp["closure"]["actual"] * 1e3, abs=0.051)
     assert sum(line.startswith("  failed ") for line in lines) == len(failures)
+    took = next(line for line in lines if line.startswith("  took "))
+    assert took.split()[1] == f"{data['timings']['total'] * 1e3:.0f}"
     figures = sorted(out.glob("grasp-*.png"))
     assert [p.name for p in figures] == [
         f"grasp-{i}.png" for i in range(1, min(3, len(grasps)) + 1)

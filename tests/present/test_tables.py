@@ -26,6 +26,19 @@ def test_table_lists_grasps_in_mm_and_failures(make_plan: Maker, make_grasp: Mak
     assert lines[5] == "  failed set thumb 3, fingers 4 + 4: no opposition"
 
 
+def test_table_ends_with_the_time_of_each_stage(make_plan: Maker, make_grasp: Maker) -> None:
+    data = make_plan("precision", [make_grasp("Precision-Proximal")])
+    data["timings"] = {
+        "sensing": 0.0021,
+        "segmentation": 0.0584,
+        "planning": 0.0716,
+        "total": 0.1321,
+    }
+    lines = plan_table(data).splitlines()
+    assert lines[-1] == "  took 132 ms (sensing 2 ms, segmentation 58 ms, planning 72 ms)"
+    assert len(lines) == 5  # the count, the column and unit rows, the grasp, the time
+
+
 def test_table_of_manipulation_reports_rad_squared(make_plan: Maker, make_grasp: Maker) -> None:
     grasp = make_grasp("Manipulation-Proximal", deviation=0.125)
     table = plan_table(make_plan("manipulation", [grasp]))

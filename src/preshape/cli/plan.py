@@ -128,7 +128,8 @@ def make_folder(out: Path) -> None:
 
 
 def plan_table(data: Mapping[str, Any]) -> str:
-    """The grasps of a plan dictionary as a table in mm, then the failures' reasons."""
+    """The grasps of a plan dictionary as a table in mm, then the failures' reasons and the
+    time each stage took."""
     grasps, failures = data["grasps"], data["failures"]
     task = str(data["task"]).upper()
     lines = [f"{task} task: {len(grasps)} grasp(s), {len(failures)} failed set(s)"]
@@ -151,6 +152,14 @@ def plan_table(data: Mapping[str, Any]) -> str:
         )
     for failure in failures:
         lines.append(f"  failed {failure_label(failure)}: {failure['reason']}")
+    timings = data.get("timings")
+    if timings and "total" in timings:
+        stages = ", ".join(
+            f"{stage} {1e3 * timings[stage]:.0f} ms"
+            for stage in ("sensing", "segmentation", "planning")
+            if stage in timings
+        )
+        lines.append(f"  took {1e3 * timings['total']:.0f} ms ({stages})")
     return "\n".join(lines)
 
 
