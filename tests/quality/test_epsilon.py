@@ -60,6 +60,15 @@ def test_more_friction_never_lowers_epsilon(grasps: SimpleNamespace, seed: int, 
     assert bool(low) == bool(force_closure(points, normals, mu=0.5))
 
 
+def test_origin_on_the_boundary_gives_zero(grasps: SimpleNamespace) -> None:
+    """Contacts whose wrench space has the origin on a facet: its radius is rounding."""
+    points, normals = grasps.random_grasp(30, 3)
+    result = epsilon(points, normals, mu=1.0)
+    assert result.epsilon == 0.0
+    assert "on the boundary" in result.reason
+    assert not force_closure(points, normals, mu=1.0)
+
+
 @settings(deadline=None, derandomize=True, max_examples=60)
 @given(seed=st.integers(0, 10_000), mu=st.sampled_from([0.1, 0.3, 0.5, 1.0]))
 def test_three_contacts_have_positive_epsilon_exactly_in_force_closure(
