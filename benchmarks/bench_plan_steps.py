@@ -20,13 +20,9 @@ Run ``python3 benchmarks/bench_plan_steps.py``.
 
 from __future__ import annotations
 
-import os
+from timing import median_wall_and_cpu, one_core, report
 
-# One core: pin the process and keep the BLAS pools to one thread, before numpy loads.
-for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_name, "1")
-if hasattr(os, "sched_setaffinity"):
-    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+one_core()  # before numpy loads
 
 import cProfile  # noqa: E402
 import pstats  # noqa: E402
@@ -40,11 +36,9 @@ import preshape  # noqa: E402
 from preshape.hand import load_hand, trajectory  # noqa: E402
 from preshape.planning import PlanOptions, Prepared, closure, collision, fitting, prepare  # noqa: E402
 from preshape.planning import planner as planner_module  # noqa: E402
-from preshape.sensing.scenes import scan_scene  # noqa: E402
-from timing import median_wall_and_cpu, report  # noqa: E402
+from preshape.sensing.scenes import scan_scene, scene_names  # noqa: E402
 
 TASKS = ("precision", "lateral", "manipulation")
-SCENES = ("cuboid", "small-cuboid", "sphere", "complex")
 HAND = load_hand("paper")
 RUNS = 10
 
@@ -83,7 +77,7 @@ def _cumulative(stats: pstats.Stats, code: CodeType) -> float:
 
 def bench_steps() -> None:
     print("per set, profiled (ms per set and share of planning)")
-    for scene in SCENES:
+    for scene in scene_names():
         ready = prepare(scan_scene(scene))
         for task in TASKS:
             plan = preshape.plan(ready, task=task, hand=HAND)

@@ -15,13 +15,9 @@ Run ``python3 benchmarks/bench_planning.py [--ycb DIR] [--ycb-limit N]``.
 
 from __future__ import annotations
 
-import os
+from timing import median_wall_and_cpu, one_core, report
 
-# One core: pin the process and keep the BLAS pools to one thread, before numpy loads.
-for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_name, "1")
-if hasattr(os, "sched_setaffinity"):
-    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+one_core()  # before numpy loads
 
 import argparse  # noqa: E402
 import statistics  # noqa: E402
@@ -41,7 +37,6 @@ from preshape.sensing.scan import ScanSet  # noqa: E402
 from preshape.sensing.scenes import scan_scene, scene_names  # noqa: E402
 from preshape.sensing.striper import scan_mesh, scan_object  # noqa: E402
 from preshape.sim.objects import read_manifest  # noqa: E402
-from timing import median_wall_and_cpu, report  # noqa: E402
 
 TASKS = ("precision", "lateral", "manipulation")
 WRIST_ERROR = 0.01
