@@ -271,8 +271,8 @@ def _smooth_gradient(hand: Hand, preshape: Preshape, q: FloatArray) -> FloatArra
         return gradient
     if preshape is Preshape.HOOK:
         return None
-    gradient = 2.0 * float(_signed_deviation(hand, preshape, q)) * A.sum(axis=0)
-    return gradient
+    along_sum: FloatArray = 2.0 * float(_signed_deviation(hand, preshape, q)) * A.sum(axis=0)
+    return along_sum
 
 
 def _free_jacobian(hand: Hand) -> FloatArray:

@@ -353,19 +353,29 @@ def _lines(
     return _Lines(candidates, point, x_axis, y_axis, bases[:, ti], tuple(fingers))
 
 
+@dataclass(frozen=True, eq=False)
+class _Search:
+    """What :func:`_search` found over (C, A, S): ``distance`` (root sum of squares, inf when
+    infeasible), the radial offset ``r``, and the per-digit closure distances ``t``
+    (C, A, S, 3) and contact indices ``index`` (C, A, S, 3)."""
+
+    distance: FloatArray
+    r: FloatArray
+    t: FloatArray
+    index: NDArray[np.int64]
+
+
 def _search(
     cuts: tuple[_Cut, _Cut, _Cut],
     lines: _Lines,
     table: PreshapeTable,
     positions: FloatArray,
     hit_width: float,
-) -> dict[str, FloatArray]:
+) -> _Search:
     """Evaluate every (thumb candidate, abduction, position) of ``lines`` at once.
 
     ``positions`` (C, A, S) (or broadcastable) metres, the thumb contact's distance from the
     thumb base along +x.
-    Returns arrays over (C, A, S): ``distance`` (root sum of squares, inf when infeasible),
-    ``r``, and the per-digit ``t`` (C, A, S, 3) and contact indices ``index`` (C, A, S, 3);
     :func:`_angles` gives the angles of the entries that need them.
     """
     candidates, point, x_axis, y_axis, b_t = (
@@ -408,13 +418,13 @@ def _search(
     d = t + r[..., None]
     ok = np.all(np.isfinite(t), axis=-1) & (r <= table.maximum)
     distance = np.where(ok, np.sqrt(np.sum(np.where(np.isfinite(d), d, 0.0) ** 2, axis=-1)), np.inf)
-    return {"distance": distance, "r": r, "t": t, "index": index}
+    return _Search(distance, r, t, index)
 
 
 def _angles(
     cuts: tuple[_Cut, _Cut, _Cut],
     lines: _Lines,
-    result: dict[str, FloatArray],
+    result: _Search,
     where: NDArray[np.bool_],
 ) -> FloatArray:
     """Root sum of squares (rad) of the fingers' angles between closure and contact normal,
@@ -423,7 +433,7 @@ def _angles(
     c, a, _ = np.nonzero(where)
     angle2 = np.zeros(len(c))
     for slot, (_, w, *_rest) in enumerate(lines.fingers, 1):
-        best = result["index"][..., slot][where]
+        best = result.index[..., slot][where]
         cos = -np.einsum("ei,ei->e", cuts[slot].normals[best], w[c, a])
         angle2 += np.arccos(cos.clip(-1.0, 1.0)) ** 2
     angle = np.full(where.shape, np.inf)
@@ -434,11 +444,11 @@ def _angles(
 def _best(
     cuts: tuple[_Cut, _Cut, _Cut],
     lines: _Lines,
-    result: dict[str, FloatArray],
+    result: _Search,
     centre_cost: FloatArray,
     options: PlanOptions,
 ) -> tuple[int, ...] | None:
-    distance = result["distance"]
+    distance = result.distance
     if not np.isfinite(distance).any():
         return None
     near = distance <= distance.min() + options.tie_distance
@@ -501,19 +511,19 @@ def _fit_at(
     offcentre = np.linalg.norm(thumb_cut.centres[candidates] - centre, axis=1)
     lines = _lines(cuts, hand, candidates, abductions)
     coarse = _search(cuts, lines, table, positions[:, None, :], options.hit_width)
-    if not np.isfinite(coarse["distance"]).any():
+    if not np.isfinite(coarse.distance).any():
         return Fit(False, _no_meeting_reason(gset, height, options))
     # Refine the position of every (candidate, abduction) about its coarse best.
     ds = span[1] - span[0] if len(span) > 1 else options.position_range
     best_s = np.take_along_axis(
-        np.broadcast_to(positions[:, None, :], coarse["distance"].shape),
-        np.argmin(coarse["distance"], axis=-1)[..., None],
+        np.broadcast_to(positions[:, None, :], coarse.distance.shape),
+        np.argmin(coarse.distance, axis=-1)[..., None],
         axis=-1,
     )
     fine_positions = best_s + np.linspace(-ds, ds, 13)
     fine = _search(cuts, lines, table, fine_positions, options.hit_width)
     pick = _best(
-        cuts, lines, fine, offcentre[:, None, None] * np.ones(fine["distance"].shape), options
+        cuts, lines, fine, offcentre[:, None, None] * np.ones(fine.distance.shape), options
     )
     if pick is None:
         return Fit(False, _no_meeting_reason(gset, height, options))
@@ -529,15 +539,12 @@ def _fit_at(
         around = s_value + np.linspace(-ds, ds, 13)
         finer_lines = _lines(cuts, hand, candidates[c : c + 1], finer)
         last = _search(cuts, finer_lines, table, around[None, None, :], options.hit_width)
-        pick = _best(cuts, finer_lines, last, np.zeros(last["distance"].shape), options)
-        if (
-            pick is not None
-            and last["distance"][pick] <= fine["distance"][at] + options.tie_distance
-        ):
+        pick = _best(cuts, finer_lines, last, np.zeros(last.distance.shape), options)
+        if pick is not None and last.distance[pick] <= fine.distance[at] + options.tie_distance:
             result, at = last, pick
             delta, s_value = float(finer[pick[1]]), float(around[pick[2]])
-    r = float(result["r"][at])
-    t = result["t"][at]
+    r = float(result.r[at])
+    t = result.t[at]
     joints1 = table.joints(r)
     r = float(radial_offset(hand, joints1))
     joints = np.broadcast_to(joints1, (hand.n_digits, hand.n_joints)).copy()
@@ -554,7 +561,7 @@ def _fit_at(
     T[:3, 1] = [y2[0], y2[1], 0.0]
     T[:3, 2] = _DOWN
     T[:3, 3] = [origin[0], origin[1], height + depth]
-    index = result["index"][at]
+    index = result.index[at]
     contacts = np.stack([cuts[i].surface[index[i]] for i in range(3)])
     projected = t + r
     cosines = [1.0]

@@ -78,8 +78,8 @@ class _Grower:
             return out
         toward = self.view.toward.reshape(-1, 3)[idx]
         cos = np.abs(np.einsum("...i,...i->...", normals, toward))
-        out = np.maximum(self.view.sigma * cos, _MIN_ACROSS * self.view.sigma)
-        return out
+        across: FloatArray = np.maximum(self.view.sigma * cos, _MIN_ACROSS * self.view.sigma)
+        return across
 
     def inliers(
         self, surface: Surface, idx: IntArray, pts: FloatArray

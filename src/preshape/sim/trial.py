@@ -279,10 +279,10 @@ class _Run:
         self.table_geoms = (sim.geom_role < 0) & ~sim.object_geoms
         mujoco.mj_forward(m, d)
 
-    def contacts(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Geom pairs (C, 2) and distances (C,) of the current contacts."""
+    def contacts(self) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray]:
+        """The two geoms (C,) and (C,) and the distances (C,) of the current contacts."""
         n = self.data.ncon
-        geoms = np.asarray(self.data.contact.geom[:n]).reshape(-1, 2)
+        geoms = np.asarray(self.data.contact.geom[:n], dtype=np.intp).reshape(-1, 2)
         return geoms[:, 0], geoms[:, 1], np.asarray(self.data.contact.dist[:n])
 
     def penetration(self, limit: float) -> str:
