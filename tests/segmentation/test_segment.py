@@ -226,7 +226,7 @@ def test_an_unorganised_cloud_is_resampled_and_segmented() -> None:
 def test_a_point_cloud_grid_too_fine_is_refused() -> None:
     pts = np.random.default_rng(1).uniform(0.0, 0.1, (50, 3))
     cloud = PointCloud(points=pts, normals=np.tile([0.0, 0.0, 1.0], (50, 1)), view_ids=np.zeros(50))
-    with pytest.raises(SegmentationError, match="pixels are accepted"):
+    with pytest.raises(SegmentationError, match="at most 4000000: give a larger grid spacing"):
         cloud_views(cloud, spacing=1e-5)
 
 

@@ -53,7 +53,7 @@ def test_scan_reports_the_resting_pose(tmp_path: Path, capsys: pytest.CaptureFix
     [
         (["--levels", "1"], "levels must be at least 2"),
         (["--views", "0"], "number of views must be at least 1"),
-        (["--pixel", "1e-7"], "is the pixel size in metres"),
+        (["--pixel", "1e-7"], "the pixel size and the mesh in metres"),
     ],
 )
 def test_bad_options_exit_two_with_one_line(

@@ -77,10 +77,10 @@ def test_npy_depth_in_metres_with_explicit_camera(tmp_path: Path) -> None:
     ("changes", "message"),
     [
         ({"fx": None}, "camera file lacks fx"),
-        ({"fy": -3.0}, "'fy' must be positive"),
+        ({"fy": -3.0}, "fy must be a positive number"),
         ({"cx": "7"}, "'cx' must be a finite number"),
         ({"depth_scale": 0}, "'depth_scale' must be positive"),
-        ({"T_world_camera": np.eye(3).tolist()}, "must be 4x4"),
+        ({"T_world_camera": np.eye(3).tolist()}, "must be a 4x4 array"),
         ({"T_world_camera": [[1, 2], [3]]}, "4x4 array of numbers"),
         ({"T_world_camera": (2 * np.eye(4)).tolist()}, "rigid transform"),
     ],
@@ -108,7 +108,7 @@ def test_bad_depth_images_are_rejected(tmp_path: Path) -> None:
     messages = {
         "eight.png": "must be 16-bit greyscale",
         "zeros.png": "no valid pixel",
-        "text.png": "not a PNG image",
+        "text.png": "not a readable PNG image",
         "cube.npy": "2-D (H, W)",
         "nan.npy": "no valid pixel",
         "negative.npy": "non-negative",
@@ -118,10 +118,10 @@ def test_bad_depth_images_are_rejected(tmp_path: Path) -> None:
         make(tmp_path / name)
         with pytest.raises(SensingError, match=re.escape(messages[name])):
             read_depth_image(tmp_path / name, camera)
-    with pytest.raises(SensingError, match="no such camera file"):
+    with pytest.raises(SensingError, match=r"camera file .*: no such file"):
         read_depth_image(tmp_path / "eight.png")
     (tmp_path / "broken.json").write_text("{fx: 1")
-    with pytest.raises(SensingError, match="not a camera JSON"):
+    with pytest.raises(SensingError, match=r"camera file .* is not valid JSON"):
         read_depth_image(tmp_path / "eight.png", tmp_path / "broken.json")
     (tmp_path / "list.json").write_text("[1, 2]")
     with pytest.raises(SensingError, match="JSON object"):
@@ -184,7 +184,7 @@ def test_ply_with_faces_is_scanned_as_a_mesh(tmp_path: Path) -> None:
 
 def test_malformed_ply_files_are_rejected(tmp_path: Path) -> None:
     (tmp_path / "junk.ply").write_bytes(b"ply\nformat ascii 1.0\nelement vertex 2\ngarbage")
-    with pytest.raises(SensingError, match="not a readable PLY"):
+    with pytest.raises(SensingError, match="not a PLY file"):
         read_ply(tmp_path / "junk.ply")
     flat = np.empty(3, dtype=[("x", "f8"), ("y", "f8")])
     plyfile.PlyData([plyfile.PlyElement.describe(flat, "vertex")]).write(str(tmp_path / "xy.ply"))
@@ -288,7 +288,7 @@ def test_organised_pcd_keeps_its_grid_and_orients_to_its_viewpoint(tmp_path: Pat
         ({"header": {"POINTS": "11"}}, "WIDTH x HEIGHT = 10 but POINTS = 11"),
         ({"header": {"TYPE": "F F Q"}}, "TYPE Q SIZE 4"),
         ({"header": {"SIZE": "4 4"}}, "must have equal lengths"),
-        ({"header": {"WIDTH": "ten"}}, "WIDTH must be an integer"),
+        ({"header": {"WIDTH": "ten"}}, "WIDTH must be a whole number"),
         ({"header": {"FIELDS": "x y w"}}, "FIELDS lack z"),
         ({"header": {"COUNT": "1 1 2"}}, "expected 10 x 4"),
     ],
@@ -356,9 +356,9 @@ def test_read_input_dispatches_by_extension(tmp_path: Path) -> None:
     np.testing.assert_array_equal(np.unique(cloud.view_ids), [0, 1])
     with pytest.raises(SensingError, match=r"unknown input extension '\.xyz'; accepted: .*\.npz"):
         read_input(tmp_path / "points.xyz")
-    with pytest.raises(SensingError, match="bad option"):
+    with pytest.raises(SensingError, match="takes no option colour"):
         read_input(tmp_path / "box.stl", colour="red")
-    with pytest.raises(SensingError, match="takes no options"):
+    with pytest.raises(SensingError, match="takes no option levels"):
         read_input(tmp_path / "s.npz", levels=3)
     (tmp_path / "empty.obj").write_text("# nothing\n")
     with pytest.raises(SensingError, match="holds no triangle faces"):

@@ -94,7 +94,7 @@ def _edited(tmp_path: Path, edit: dict[str, object], drop: tuple[str, ...] = ())
         ({"view0.labels": np.zeros((2, 2), dtype=int)}, (), "'view0.labels' must have shape"),
         ({"view2.intrinsics": np.ones(3)}, (), "'view2.intrinsics' must have shape (4,)"),
         ({"view0.pixel_size": np.nan}, (), "'view0.pixel_size' must be finite"),
-        ({"view0.pixel_size": -1.0}, (), "view 0: pixel_size must be positive"),
+        ({"view0.pixel_size": -1.0}, (), "view 0: pixel_size must be a positive number"),
         ({"T_world_object": np.zeros((4, 4))}, (), "T_world_object must be"),
     ],
 )
@@ -116,11 +116,11 @@ def test_labels_must_be_integers(tmp_path: Path) -> None:
 def test_files_that_are_not_scan_sets_are_rejected(tmp_path: Path) -> None:
     text = tmp_path / "notes.npz"
     text.write_text("hello")
-    with pytest.raises(SensingError, match=re.escape("not a .npz scan file")):
+    with pytest.raises(SensingError, match=re.escape("not a .npz archive")):
         read_scanset(text)
     single = tmp_path / "single.npy"
     np.save(single, np.zeros(3))
-    with pytest.raises(SensingError, match="single array"):
+    with pytest.raises(SensingError, match=re.escape("not a .npz archive")):
         read_scanset(single)
     with pytest.raises(SensingError, match="no such file"):
         read_scanset(tmp_path / "missing.npz")

@@ -259,7 +259,7 @@ def test_mesh_on_ground_is_scanned_as_it_lies_and_others_are_rested() -> None:
     ("options", "message"),
     [
         ({"pixel": -1e-3}, "pixel must be a positive"),
-        ({"pixel": 1e-6}, "is the pixel size in metres"),
+        ({"pixel": 1e-6}, "the pixel size and the mesh in metres"),
         ({"levels": 1}, "levels must be at least 2"),
         ({"levels": None, "noise": 1.0}, "give levels as well"),
         ({"noise": -1.0}, "noise must be"),

@@ -15,10 +15,15 @@ from scipy.spatial import cKDTree
 
 from preshape.errors import SegmentationError
 from preshape.sensing.fusion import TABLE_HEIGHT
-from preshape.sensing.scan import FloatArray, IntArray, PointCloud, RangeScan, ScanSet
+from preshape.sensing.scan import (
+    FloatArray,
+    IntArray,
+    PointCloud,
+    RangeScan,
+    ScanSet,
+    grid_shape,
+)
 
-#: Largest virtual grid, in pixels.
-MAX_PIXELS = 4_000_000
 # Tangent planes steeper than this normal component along the ray are clamped.
 _MIN_NZ = 0.2
 # Cells this many nearest-neighbour distances wide leave few holes in an even sampling.
@@ -77,15 +82,21 @@ def cloud_views(cloud: PointCloud, *, spacing: float | None = None) -> ScanSet:
         ray = mean / norm if norm > 0.3 else np.array([0.0, 0.0, -1.0])
         R = _frame(ray)
         local = (pts - pts.mean(axis=0)) @ R
+        if not 0 < cell_size < np.inf:
+            raise SegmentationError(
+                f"the points of view {vid} lie on each other (median nearest-neighbour "
+                "distance 0): give a grid spacing"
+            )
         origin_s = local.min(axis=0)
+        h, w = grid_shape(
+            local[:, :2].max(axis=0) - origin_s[:2],
+            cell_size,
+            what=f"view {vid} of the point cloud",
+            error=SegmentationError,
+            hint=": give a larger grid spacing",
+        )
         cols = np.floor((local[:, 0] - origin_s[0]) / cell_size).astype(np.int64)
         rows = np.floor((local[:, 1] - origin_s[1]) / cell_size).astype(np.int64)
-        h, w = int(rows.max()) + 1, int(cols.max()) + 1
-        if h * w > MAX_PIXELS:
-            raise SegmentationError(
-                f"view {vid} would need a {h} x {w} grid at cell_size {cell_size:g} m; "
-                f"at most {MAX_PIXELS} pixels are accepted: pass a larger cell_size"
-            )
         cell = rows * w + cols
         # Nearest the virtual sensor first, then the first point of each cell.
         order = np.lexsort((local[:, 2], cell))

@@ -97,6 +97,10 @@ def depth_sigma(scan: RangeScan, options: SegmentOptions) -> float:
     return model if model > 0 and estimate <= NOISIER * model else max(estimate, 1e-6)
 
 
+#: Fewest rows and columns of a view that segmentation takes.
+MIN_GRID = 3
+
+
 def smoothing_for(relative_noise: float, options: SegmentOptions) -> float:
     """Smoothing sigma (pixels): ``options.smoothing``, raised in half pixels (up to
     :data:`MAX_SMOOTHING`) until the noise of the measured normals, ``relative_noise`` (depth
@@ -116,6 +120,11 @@ def prepare_view(scan: RangeScan, options: SegmentOptions) -> ViewData:
     valid = scan.valid
     if not valid.any():
         raise SegmentationError(f"view {scan.view_id} holds no valid depth")
+    if min(scan.shape) < MIN_GRID:
+        raise SegmentationError(
+            f"view {scan.view_id} is a grid of {scan.shape[0]} x {scan.shape[1]} pixels; "
+            f"accepted: at least {MIN_GRID} x {MIN_GRID} (a surface needs neighbours all round)"
+        )
     sigma = depth_sigma(scan, options)
     h, w = scan.shape
     depth = scan.depth

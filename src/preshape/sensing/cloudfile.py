@@ -11,6 +11,8 @@ dropped. An organised PCD (``HEIGHT`` > 1) keeps each point's (row, column) in i
 from __future__ import annotations
 
 import io
+import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -18,8 +20,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from preshape.errors import SensingError
+from preshape.files import MAX_ELEMENTS, check_count
 from preshape.sensing.normals import estimate_normals
-from preshape.sensing.scan import FloatArray, IntArray, PointCloud
+from preshape.sensing.scan import FloatArray, IntArray, PointCloud, check_coordinates
 
 PCD_ENCODINGS = ("ascii", "binary")
 _PCD_TYPES = {"F": "f", "I": "i", "U": "u"}
@@ -41,6 +44,10 @@ def _cloud(
     if not keep.any():
         raise SensingError(f"{path}: no point with finite x, y, z (all NaN or empty)")
     points = points[keep]
+    try:
+        check_coordinates("points", points)
+    except SensingError as error:
+        raise SensingError(f"{path}: {error}") from None
     if normals is not None:
         normals = normals[keep]
         length = np.linalg.norm(normals, axis=1)
@@ -59,26 +66,85 @@ def _cloud(
     )
 
 
-def ply_has_faces(path: str | Path) -> bool:
+def ply_has_faces(path: str | Path, *, max_elements: int = MAX_ELEMENTS) -> bool:
     """Whether a PLY file describes a mesh (a non-empty ``face`` element) rather than a cloud."""
-    data = _read_plydata(path)
-    return "face" in data and data["face"].count > 0
+    header = _ply_header(path, max_elements=max_elements)
+    return "face" in header and header["face"].count > 0
 
 
-def _read_plydata(path: str | Path) -> Any:
+# A PLY header is a few hundred bytes; a longer one is not a PLY file.
+_PLY_MAX_HEADER = 64 << 10
+
+
+def _ply_header(path: str | Path, *, max_elements: int) -> Any:
+    """The header of a PLY file (plyfile's, without data), its element counts checked against
+    ``max_elements`` and against the bytes that follow it, before any data is read."""
     import plyfile
 
     try:
-        return plyfile.PlyData.read(str(path), mmap=False)
+        with Path(path).open("rb") as stream:
+            head = stream.read(_PLY_MAX_HEADER)
+            size = stream.seek(0, io.SEEK_END)
     except FileNotFoundError:
         raise SensingError(f"{path}: no such file") from None
+    except OSError as error:
+        raise SensingError(f"{path}: cannot be read ({error.strerror or error})") from None
+    if b"end_header" not in head:
+        raise SensingError(f"{path}: not a PLY file (no end_header in its first 64 KiB)")
+    header_stream = io.BytesIO(head)
+    try:
+        # plyfile parses the header alone here, so that nothing it declares is allocated yet.
+        header = plyfile.PlyData._parse_header(header_stream)
+    except (plyfile.PlyParseError, ValueError, UnicodeDecodeError, KeyError, TypeError) as error:
+        raise SensingError(f"{path}: not a readable PLY file ({error})") from None
+    rows = 0
+    for element in header.elements:
+        check_count(
+            element.count,
+            what=f"'{element.name}' elements",
+            path=path,
+            error=SensingError,
+            max_elements=max_elements,
+        )
+        rows += element.count * _ply_row_bytes(element, text=header.text)
+    available = size - header_stream.tell()
+    if rows > available:
+        raise SensingError(
+            f"{path}: its header declares "
+            + ", ".join(f"{e.count} {e.name}" for e in header.elements)
+            + f" (at least {rows} bytes), but {available} bytes of data follow"
+        )
+    return header
+
+
+def _ply_row_bytes(element: Any, *, text: bool) -> int:
+    """The fewest bytes one row of a PLY element takes: a digit and a separator per value in
+    text, each scalar's and each list's length's size in binary."""
+    if text:
+        return 2 * len(element.properties)
+    return sum(np.dtype(getattr(p, "len_dtype", p.val_dtype)).itemsize for p in element.properties)
+
+
+def _read_plydata(path: str | Path, *, max_elements: int) -> Any:
+    import plyfile
+
+    _ply_header(path, max_elements=max_elements)
+    try:
+        return plyfile.PlyData.read(str(path), mmap=False)
     except (plyfile.PlyParseError, ValueError, OSError, UnicodeDecodeError, IndexError) as error:
         raise SensingError(f"{path}: not a readable PLY file ({error})") from None
 
 
-def read_ply(path: str | Path, *, k: int = 16, viewpoint: ArrayLike | None = None) -> PointCloud:
-    """The vertices of a PLY file (ascii or binary) as a :class:`PointCloud`."""
-    data = _read_plydata(path)
+def read_ply(
+    path: str | Path,
+    *,
+    k: int = 16,
+    viewpoint: ArrayLike | None = None,
+    max_elements: int = MAX_ELEMENTS,
+) -> PointCloud:
+    """The vertices of a PLY file (ascii or binary) as a :class:`PointCloud`; a header that
+    declares more than ``max_elements`` of an element is refused before its data is read."""
+    data = _read_plydata(path, max_elements=max_elements)
     if "vertex" not in data:
         raise SensingError(f"{path}: PLY file has no 'vertex' element")
     vertex = data["vertex"]
@@ -95,12 +161,20 @@ def read_ply(path: str | Path, *, k: int = 16, viewpoint: ArrayLike | None = Non
     return _cloud(path, points.reshape(-1, 3), normals, k=k, viewpoint=viewpoint)
 
 
+# A PCD header is a few hundred bytes; a longer one is not a PCD file.
+_PCD_MAX_HEADER = 64 << 10
+# The sizes each PCD TYPE may have: floats of 4 or 8 bytes, integers of 1 to 8.
+_PCD_SIZES = {"F": ("4", "8"), "I": ("1", "2", "4", "8"), "U": ("1", "2", "4", "8")}
+# Most values one PCD field may hold per point (a descriptor such as VFH has 308).
+_PCD_MAX_COUNT = 4096
+
+
 def _pcd_header(path: str | Path, raw: bytes) -> tuple[dict[str, list[str]], int]:
     """The header fields of a PCD file and the byte offset of its data."""
     header: dict[str, list[str]] = {}
     offset = 0
     while "DATA" not in header:
-        end = raw.find(b"\n", offset)
+        end = raw.find(b"\n", offset, _PCD_MAX_HEADER)
         if end < 0:
             raise SensingError(f"{path}: PCD header ends before its DATA line")
         line = raw[offset:end].decode("ascii", errors="replace").strip()
@@ -119,36 +193,98 @@ def _pcd_dtype(path: str | Path, header: dict[str, list[str]]) -> np.dtype[np.vo
     counts = header.get("COUNT", ["1"] * len(fields))
     if not len(fields) == len(header["SIZE"]) == len(header["TYPE"]) == len(counts):
         raise SensingError(f"{path}: PCD FIELDS, SIZE, TYPE and COUNT must have equal lengths")
+    repeated = sorted({name for name in fields if fields.count(name) > 1} - {"_"})
+    if repeated:
+        raise SensingError(f"{path}: PCD FIELDS names {', '.join(repeated)} more than once")
     parts = []
-    for name, size, kind, count in zip(fields, header["SIZE"], header["TYPE"], counts, strict=True):
-        if kind not in _PCD_TYPES or size not in ("1", "2", "4", "8"):
+    for i, (name, size, kind, count) in enumerate(
+        zip(fields, header["SIZE"], header["TYPE"], counts, strict=True)
+    ):
+        if size not in _PCD_SIZES.get(kind, ()):
             raise SensingError(
                 f"{path}: PCD field '{name}' has TYPE {kind} SIZE {size}; accepted: "
-                "TYPE F, I or U with SIZE 1, 2, 4 or 8"
+                "TYPE F with SIZE 4 or 8, TYPE I or U with SIZE 1, 2, 4 or 8"
             )
-        parts.append((name, f"<{_PCD_TYPES[kind]}{size}", (int(count),)))
+        if not (count.isdigit() and 1 <= int(count) <= _PCD_MAX_COUNT):
+            raise SensingError(
+                f"{path}: PCD field '{name}' has COUNT {count}; accepted: a whole number "
+                f"from 1 to {_PCD_MAX_COUNT}"
+            )
+        # PCL names padding fields "_"; numpy needs every name to differ.
+        parts.append(
+            (name if name != "_" else f"_{i}", f"<{_PCD_TYPES[kind]}{size}", (int(count),))
+        )
     return np.dtype(parts)
 
 
+def _pcd_ascii(path: str | Path, data: bytes, dtype: np.dtype[np.void], count: int) -> Any:
+    """The ``count`` rows of PCD ascii ``data`` as a table of ``dtype``; every value must be a
+    number its field's type holds."""
+    columns = sum(int(np.prod(dtype[name].shape)) for name in dtype.names or ())
+    try:
+        with warnings.catch_warnings():
+            # No data at all is reported below, with the counts; numpy's warning would not be.
+            warnings.simplefilter("ignore", UserWarning)
+            text = np.loadtxt(io.StringIO(data.decode("ascii")), ndmin=2)
+    except (UnicodeDecodeError, ValueError) as error:
+        raise SensingError(f"{path}: PCD ascii data is not numbers ({error})") from None
+    if text.shape != (count, columns):
+        raise SensingError(
+            f"{path}: PCD ascii data is {text.shape[0]} x {text.shape[1]} numbers, "
+            f"expected {count} x {columns}"
+        )
+    table = np.zeros(count, dtype=dtype)
+    column = 0
+    for name in dtype.names or ():
+        width_of = int(np.prod(dtype[name].shape))
+        values = text[:, column : column + width_of]
+        kind = dtype[name].base
+        if kind.kind in "iu" and not (
+            np.all(np.isfinite(values))
+            and np.all(values == np.round(values))
+            and np.all((values >= np.iinfo(kind).min) & (values <= np.iinfo(kind).max))
+        ):
+            raise SensingError(
+                f"{path}: PCD field '{name}' holds a value that is not a {kind} integer"
+            )
+        table[name] = values.reshape(table[name].shape)
+        column += width_of
+    return table
+
+
 def _int(path: str | Path, header: dict[str, list[str]], key: str) -> int:
-    try:
-        value = int(header[key][0])
-    except (IndexError, ValueError):
-        raise SensingError(f"{path}: PCD {key} must be an integer, got {header[key]}") from None
-    if value < 0:
-        raise SensingError(f"{path}: PCD {key} must not be negative, got {value}")
-    return value
+    values = header[key]
+    if len(values) != 1 or not values[0].isdigit():
+        raise SensingError(f"{path}: PCD {key} must be a whole number, got {' '.join(values)}")
+    return int(values[0])
 
 
-def read_pcd(path: str | Path, *, k: int = 16, viewpoint: ArrayLike | None = None) -> PointCloud:
-    """The points of a PCD file (``DATA ascii`` or ``binary``) as a :class:`PointCloud`."""
+def read_pcd(
+    path: str | Path,
+    *,
+    k: int = 16,
+    viewpoint: ArrayLike | None = None,
+    max_elements: int = MAX_ELEMENTS,
+) -> PointCloud:
+    """The points of a PCD file (``DATA ascii`` or ``binary``) as a :class:`PointCloud`; a header
+    that declares more than ``max_elements`` points is refused before its data is read, and the
+    data must be what the header declares."""
     try:
-        raw = Path(path).read_bytes()
+        with Path(path).open("rb") as stream:
+            raw = stream.read(_PCD_MAX_HEADER)
+            header, offset = _pcd_header(path, raw)
+            dtype = _pcd_dtype(path, header)
+            width, height, count = (
+                _int(path, header, key) for key in ("WIDTH", "HEIGHT", "POINTS")
+            )
+            check_count(
+                count, what="points", path=path, error=SensingError, max_elements=max_elements
+            )
+            raw += stream.read()
     except FileNotFoundError:
         raise SensingError(f"{path}: no such file") from None
-    header, offset = _pcd_header(path, raw)
-    dtype = _pcd_dtype(path, header)
-    width, height, count = (_int(path, header, key) for key in ("WIDTH", "HEIGHT", "POINTS"))
+    except OSError as error:
+        raise SensingError(f"{path}: cannot be read ({error.strerror or error})") from None
     if width * height != count:
         raise SensingError(f"{path}: PCD WIDTH x HEIGHT = {width * height} but POINTS = {count}")
     missing = [axis for axis in "xyz" if axis not in header["FIELDS"]]
@@ -156,29 +292,14 @@ def read_pcd(path: str | Path, *, k: int = 16, viewpoint: ArrayLike | None = Non
         raise SensingError(f"{path}: PCD FIELDS lack {', '.join(missing)}; accepted: x, y, z")
     encoding = header["DATA"][0].lower() if header["DATA"] else ""
     if encoding == "binary":
-        if len(raw) - offset < count * dtype.itemsize:
+        if len(raw) - offset != count * dtype.itemsize:
             raise SensingError(
                 f"{path}: PCD binary data holds {len(raw) - offset} bytes, "
-                f"{count} points need {count * dtype.itemsize}"
+                f"its {count} points of {dtype.itemsize} bytes need {count * dtype.itemsize}"
             )
         table = np.frombuffer(raw, dtype=dtype, count=count, offset=offset)
     elif encoding == "ascii":
-        columns = sum(int(np.prod(dtype[name].shape)) for name in dtype.names or ())
-        try:
-            text = np.loadtxt(io.StringIO(raw[offset:].decode("ascii")), ndmin=2)
-        except (UnicodeDecodeError, ValueError) as error:
-            raise SensingError(f"{path}: PCD ascii data is not numbers ({error})") from None
-        if text.shape != (count, columns):
-            raise SensingError(
-                f"{path}: PCD ascii data is {text.shape[0]} x {text.shape[1]} numbers, "
-                f"expected {count} x {columns}"
-            )
-        table = np.zeros(count, dtype=dtype)
-        column = 0
-        for name in dtype.names or ():
-            width_of = int(np.prod(dtype[name].shape))
-            table[name] = text[:, column : column + width_of].reshape(table[name].shape)
-            column += width_of
+        table = _pcd_ascii(path, raw[offset:], dtype, count)
     else:
         raise SensingError(
             f"{path}: PCD DATA {encoding or '(none)'} is not read; accepted: "
@@ -186,7 +307,8 @@ def read_pcd(path: str | Path, *, k: int = 16, viewpoint: ArrayLike | None = Non
         )
 
     def field(name: str) -> FloatArray:
-        return np.asarray(table[name][:, 0], dtype=np.float64)
+        with np.errstate(invalid="ignore"):  # a signalling NaN; NaN points are dropped
+            return np.asarray(table[name][:, 0], dtype=np.float64)
 
     points = np.column_stack([field(a) for a in "xyz"])
     normals = None
@@ -197,8 +319,11 @@ def read_pcd(path: str | Path, *, k: int = 16, viewpoint: ArrayLike | None = Non
             pose = tuple(float(v) for v in header["VIEWPOINT"])
         except ValueError:
             pose = ()
-        if len(pose) != 7:
-            raise SensingError(f"{path}: PCD VIEWPOINT needs 7 numbers (tx ty tz qw qx qy qz)")
+        if len(pose) != 7 or not all(math.isfinite(v) for v in pose):
+            raise SensingError(
+                f"{path}: PCD VIEWPOINT needs 7 finite numbers (tx ty tz qw qx qy qz), "
+                f"got {' '.join(header['VIEWPOINT'])}"
+            )
         if pose != _IDENTITY_VIEWPOINT:
             viewpoint = pose[:3]
     pixels = None

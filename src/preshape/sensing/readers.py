@@ -9,17 +9,21 @@ scan sets, giving the points with normals that segmentation takes for any input.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import trimesh
+from numpy.typing import ArrayLike
 
 from preshape.errors import SensingError
+from preshape.files import MAX_ELEMENTS, check_count
 from preshape.sensing.cloudfile import ply_has_faces, read_pcd, read_ply
 from preshape.sensing.depthimage import read_depth_image
 from preshape.sensing.fusion import fuse
-from preshape.sensing.scan import PointCloud, ScanSet
+from preshape.sensing.scan import PointCloud, ScanSet, check_coordinates
 from preshape.sensing.scanfile import read_scanset
 from preshape.sensing.striper import scan_mesh
 
@@ -27,34 +31,77 @@ from preshape.sensing.striper import scan_mesh
 MESH_EXTENSIONS = (".stl", ".obj", ".off", ".glb", ".gltf")
 
 
-def load_mesh(path: str | Path) -> trimesh.Trimesh:
-    """A triangle mesh (metres) read by trimesh; a scene's geometry is concatenated."""
-    if not Path(path).is_file():
+def load_mesh(path: str | Path, *, max_elements: int = MAX_ELEMENTS) -> trimesh.Trimesh:
+    """A triangle mesh (metres) read by trimesh; a scene's geometry is concatenated.
+
+    Refused: a file trimesh cannot read, no faces, more than ``max_elements`` vertices or
+    faces (a PLY's header is checked before its data is read), a vertex that is not finite,
+    a face naming a vertex that does not exist, or faces that all have zero area.
+    """
+    path = Path(path)
+    if not path.is_file():
         raise SensingError(f"{path}: no such file")
+    if path.suffix.lower() == ".ply":
+        ply_has_faces(path, max_elements=max_elements)
     try:
-        mesh = trimesh.load(str(path), force="mesh")
+        mesh = trimesh.load(str(path), force="mesh", process=False)
     except Exception as error:  # trimesh's loaders raise many kinds on malformed files
         raise SensingError(f"{path}: not a readable mesh ({error})") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise SensingError(f"{path}: holds no triangle faces; accepted: a triangle mesh")
+    vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    if vertices.ndim != 2 or vertices.shape[1] != 3 or faces.ndim != 2 or faces.shape[1] != 3:
+        raise SensingError(
+            f"{path}: vertices {vertices.shape} and faces {faces.shape}; accepted: (N, 3) "
+            "vertices and (F, 3) triangles"
+        )
+    for name, count in (("vertices", len(vertices)), ("faces", len(faces))):
+        check_count(count, what=name, path=path, error=SensingError, max_elements=max_elements)
+    if not np.all(np.isfinite(vertices)):
+        raise SensingError(f"{path}: a vertex is not finite (NaN or infinite coordinates)")
+    try:
+        check_coordinates("vertices", vertices)
+    except SensingError as error:
+        raise SensingError(f"{path}: {error}") from None
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise SensingError(
+            f"{path}: a face names vertex {int(faces.min() if faces.min() < 0 else faces.max())}"
+            f"; accepted: indices 0 to {len(vertices) - 1}"
+        )
+    # trimesh's processing (merging duplicate vertices), as its default load does, runs only
+    # once the indices are known to be good.
+    with np.errstate(divide="ignore", invalid="ignore"):  # zero-area faces have no normal
+        mesh.process()
+    if len(mesh.faces) == 0 or not mesh.area > 0:
+        raise SensingError(f"{path}: every face has zero area; accepted: a triangle mesh")
     return mesh
 
 
-def _read_mesh(path: Path, **options: Any) -> ScanSet:
+def _read_mesh(path: Path, *, max_elements: int = MAX_ELEMENTS, **options: Any) -> ScanSet:
     options.setdefault("source", f"mesh {path.name}")
-    return scan_mesh(load_mesh(path), **options)
+    return scan_mesh(load_mesh(path, max_elements=max_elements), **options)
 
 
-def _read_ply(path: Path, **options: Any) -> ScanSet | PointCloud:
-    if ply_has_faces(path):
-        return _read_mesh(path, **options)
-    return read_ply(path, **options)
-
-
-def _read_npz(path: Path, **options: Any) -> ScanSet:
+def _read_ply(
+    path: Path,
+    *,
+    max_elements: int = MAX_ELEMENTS,
+    k: int = 16,
+    viewpoint: ArrayLike | None = None,
+    **options: Any,
+) -> ScanSet | PointCloud:
+    if ply_has_faces(path, max_elements=max_elements):
+        return _read_mesh(path, max_elements=max_elements, **options)
     if options:
-        raise SensingError(f"a scan file takes no options, got {', '.join(sorted(options))}")
-    return read_scanset(path)
+        raise SensingError(
+            f"{path}: a point cloud takes no option {', '.join(sorted(options))}; "
+            "accepted: k, viewpoint, max_elements"
+        )
+    return read_ply(path, k=k, viewpoint=viewpoint, max_elements=max_elements)
+
+
+def _read_npz(path: Path, *, max_elements: int = MAX_ELEMENTS) -> ScanSet:
+    return read_scanset(path, max_elements=max_elements)
 
 
 READERS: dict[str, Callable[..., ScanSet | PointCloud]] = {
@@ -71,7 +118,9 @@ def read_input(path: str | Path, **options: Any) -> ScanSet | PointCloud:
     """Read ``path`` with the reader registered for its extension (see :data:`READERS`).
 
     Options go to that reader: ``camera=`` for a depth image, ``k=``/``viewpoint=`` for a point
-    cloud, :func:`~preshape.sensing.striper.scan_mesh` options for a mesh.
+    cloud, :func:`~preshape.sensing.striper.scan_mesh` options for a mesh, and to every reader
+    ``max_elements=`` (default :data:`~preshape.files.MAX_ELEMENTS`): the most pixels, points,
+    vertices or faces a file may declare, checked before its data is read.
     """
     path = Path(path)
     reader = READERS.get(path.suffix.lower())
@@ -80,10 +129,29 @@ def read_input(path: str | Path, **options: Any) -> ScanSet | PointCloud:
             f"{path}: unknown input extension '{path.suffix}'; accepted: "
             + ", ".join(sorted(READERS))
         )
-    try:
-        return reader(path, **options)
-    except TypeError as error:
-        raise SensingError(f"{path}: bad option for a {path.suffix} input ({error})") from None
+    accepted = _options(reader)
+    unknown = sorted(set(options) - accepted)
+    if unknown:
+        raise SensingError(
+            f"{path}: a {path.suffix} input takes no option {', '.join(unknown)}; accepted: "
+            + ", ".join(sorted(accepted))
+        )
+    return reader(path, **options)
+
+
+#: What a mesh reader's ``**options`` may hold: the striper's options.
+_MESH_OPTIONS = frozenset(inspect.signature(scan_mesh).parameters) - {"mesh"}
+
+
+def _options(reader: Callable[..., Any]) -> set[str]:
+    """The keyword options ``reader`` takes; a ``**options`` of its is passed to the striper."""
+    names: set[str] = set()
+    for parameter in inspect.signature(reader).parameters.values():
+        if parameter.kind is parameter.VAR_KEYWORD:
+            names |= _MESH_OPTIONS
+        elif parameter.name != "path":
+            names.add(parameter.name)
+    return names
 
 
 def read_cloud(path: str | Path, **options: Any) -> PointCloud:

@@ -10,12 +10,14 @@ the fused world points with outward normals and per-point view ids that segmenta
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from preshape.errors import SensingError
+from preshape.errors import PreshapeError, SensingError
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -27,16 +29,61 @@ NO_LABEL = -1
 GROUND_LABEL = -2
 
 
-def check_transform(name: str, T: FloatArray) -> None:
+#: Largest coordinate (m) of a point, a vertex, a depth or a sensor's position: a range
+#: sensor for grasping measures metres, and coordinates far beyond overflow its arithmetic.
+MAX_COORDINATE = 1e3
+
+
+def check_coordinates(name: str, values: ArrayLike) -> None:
+    """Refuse ``values`` (m) unless each is finite (NaN allowed: no return) and within
+    ±:data:`MAX_COORDINATE`."""
+    array = np.asarray(values, dtype=np.float64)
+    if np.any(np.isinf(array)) or np.any(np.abs(array) > MAX_COORDINATE):
+        worst = float(np.nanmax(np.abs(array)))
+        raise SensingError(
+            f"{name} reach {worst:.6g} m; accepted: finite values within ±{MAX_COORDINATE:g} m"
+        )
+
+
+#: Largest range grid the package makes (a simulated view, a point cloud's virtual view).
+MAX_GRID_PIXELS = 4_000_000
+
+
+def grid_shape(
+    span: ArrayLike,
+    pixel: float,
+    *,
+    what: str,
+    error: type[PreshapeError] = SensingError,
+    hint: str = "",
+) -> tuple[int, int]:
+    """(H, W) of a grid of spacing ``pixel`` (m) over ``span`` (x, y extents, m): each
+    ``floor(extent / pixel) + 1``. One larger than :data:`MAX_GRID_PIXELS` (or not finite, as
+    coordinates of 1e20 m give) raises ``error``; ``what`` names the grid, ``hint`` the cure."""
+    cells = np.floor(np.asarray(span, dtype=np.float64)[::-1] / pixel) + 1.0
+    if not np.all(np.isfinite(cells)) or float(np.prod(cells)) > MAX_GRID_PIXELS:
+        raise error(
+            f"{what} would need {cells[0]:.6g} x {cells[1]:.6g} pixels at {pixel:g} m; "
+            f"accepted: at most {MAX_GRID_PIXELS}{hint}"
+        )
+    return int(cells[0]), int(cells[1])
+
+
+def check_transform(name: str, T: FloatArray, *, tolerance: float = 1e-6) -> None:
+    """Refuse ``T`` unless it is a finite 4x4 rigid transform: a proper rotation (orthonormal
+    within ``tolerance``, determinant +1, not a mirror) and the last row 0 0 0 1."""
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         raise SensingError(f"{name} must be a finite 4x4 matrix, got shape {T.shape}")
+    check_coordinates(f"{name}'s translation", T[:3, 3])
     R = T[:3, :3]
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or not np.allclose(
+    if not np.allclose(R @ R.T, np.eye(3), atol=tolerance) or not np.allclose(
         T[3], [0.0, 0.0, 0.0, 1.0]
     ):
         raise SensingError(
             f"{name} must be a rigid transform (orthonormal rotation, last row 0 0 0 1)"
         )
+    if np.linalg.det(R) < 0:
+        raise SensingError(f"{name} must be a proper rotation (determinant +1), not a mirror")
 
 
 @dataclass(frozen=True)
@@ -47,6 +94,15 @@ class Intrinsics:
     fy: float
     cx: float
     cy: float
+
+    def __post_init__(self) -> None:
+        for name in ("fx", "fy", "cx", "cy"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise SensingError(f"intrinsics {name} must be a number, got {value!r}")
+            if not math.isfinite(value) or (name in ("fx", "fy") and value <= 0):
+                kind = "a positive" if name in ("fx", "fy") else "a finite"
+                raise SensingError(f"intrinsics {name} must be {kind} number, got {value!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,17 +139,23 @@ class RangeScan:
             raise SensingError(f"depth must be a 2-D (H, W) grid, got shape {depth.shape}")
         if np.any(np.isinf(depth)):
             raise SensingError("depth holds infinite values; use NaN for pixels with no return")
+        check_coordinates("depths", depth)
         T = np.asarray(self.T_world_sensor, dtype=np.float64)
         check_transform("T_world_sensor", T)
-        if self.intrinsics is None and not self.pixel_size > 0:
-            raise SensingError(f"pixel_size must be positive, got {self.pixel_size}")
-        if not self.depth_step >= 0:
+        if self.intrinsics is None and not 0 < self.pixel_size < math.inf:
+            raise SensingError(f"pixel_size must be a positive number, got {self.pixel_size}")
+        if not 0 <= self.depth_step < math.inf:
             raise SensingError(f"depth_step must be zero or positive, got {self.depth_step}")
         if not np.isfinite(self.depth_min):
             raise SensingError(f"depth_min must be finite, got {self.depth_min}")
+        check_coordinates(
+            "pixel_size, depth_step and depth_min",
+            [self.pixel_size, self.depth_step, self.depth_min],
+        )
         origin = np.asarray(self.origin, dtype=np.float64)
-        if origin.shape != (2,):
-            raise SensingError(f"origin must have shape (2,), got {origin.shape}")
+        if origin.shape != (2,) or not np.all(np.isfinite(origin)):
+            raise SensingError(f"origin must be 2 finite numbers, got {origin.tolist()}")
+        check_coordinates("origin", origin)
         object.__setattr__(self, "depth", depth)
         object.__setattr__(self, "T_world_sensor", T)
         object.__setattr__(self, "origin", origin)
@@ -203,6 +265,7 @@ class PointCloud:
             raise SensingError(f"view_ids must have shape ({n},), got {view_ids.shape}")
         if not (np.all(np.isfinite(points)) and np.all(np.isfinite(normals))):
             raise SensingError("points and normals must be finite (drop invalid pixels first)")
+        check_coordinates("points", points)
         object.__setattr__(self, "points", points)
         object.__setattr__(self, "normals", normals)
         object.__setattr__(self, "view_ids", view_ids)

@@ -23,17 +23,19 @@ key                         shape      meaning
 
 from __future__ import annotations
 
-import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from preshape.errors import SensingError
+from preshape.files import MAX_ELEMENTS, NpzReader
 from preshape.sensing.scan import Intrinsics, RangeScan, ScanSet
 
 FORMAT = "preshape.scanset"
 VERSION = 1
+#: Most views a scan file may hold.
+MAX_VIEWS = 1024
 
 
 def write_scanset(path: str | Path, scanset: ScanSet) -> None:
@@ -68,12 +70,12 @@ def write_scanset(path: str | Path, scanset: ScanSet) -> None:
 class _Keys:
     """Typed access to the arrays of an opened file, with errors naming the key."""
 
-    def __init__(self, data: Any, path: str | Path) -> None:
+    def __init__(self, data: NpzReader, path: str | Path) -> None:
         self._data = data
         self._path = path
 
     def has(self, key: str) -> bool:
-        return key in self._data.files
+        return key in self._data
 
     def get(self, key: str, shape: tuple[int, ...] | None, kind: str = "f") -> np.ndarray:
         if not self.has(key):
@@ -85,7 +87,7 @@ class _Keys:
         kinds, name = accepted[kind]
         if value.dtype.kind not in kinds:
             raise SensingError(f"{self._path}: '{key}' must be {name}, got dtype {value.dtype}")
-        return np.asarray(value)
+        return value
 
     def scalar(self, key: str) -> float:
         value = float(self.get(key, ()))
@@ -93,26 +95,28 @@ class _Keys:
             raise SensingError(f"{self._path}: '{key}' must be finite, got {value}")
         return value
 
+    def integer(self, key: str) -> int:
+        value = int(self.get(key, (), "i"))
+        if not 0 <= value < MAX_VIEWS:
+            raise SensingError(f"{self._path}: '{key}' must be in [0, {MAX_VIEWS}), got {value}")
+        return value
 
-def read_scanset(path: str | Path) -> ScanSet:
-    """Read a scan set written by :func:`write_scanset`; malformed files raise SensingError."""
-    try:
-        data = np.load(path, allow_pickle=False)
-    except FileNotFoundError:
-        raise SensingError(f"{path}: no such file") from None
-    except (OSError, ValueError, zipfile.BadZipFile) as error:
-        raise SensingError(f"{path}: not a .npz scan file ({error})") from None
-    if not isinstance(data, np.lib.npyio.NpzFile):
-        raise SensingError(f"{path}: holds a single array, not a .npz scan file")
-    with data:
+
+def read_scanset(path: str | Path, *, max_elements: int = MAX_ELEMENTS) -> ScanSet:
+    """Read a scan set written by :func:`write_scanset`; malformed files raise SensingError.
+
+    Each array's header is checked before its data is read: at most ``max_elements`` elements
+    (pixels of a view), numbers or a string, and exactly the data it declares.
+    """
+    with NpzReader(path, error=SensingError, max_elements=max_elements) as data:
         keys = _Keys(data, path)
         fmt = str(keys.get("format", (), "U"))
         if fmt != FORMAT:
             raise SensingError(f"{path}: format is {fmt!r}; accepted: {FORMAT!r}")
-        version = int(keys.get("version", (), "i"))
+        version = keys.integer("version")
         if version != VERSION:
             raise SensingError(f"{path}: unknown {FORMAT} version {version}; accepted: {VERSION}")
-        n_views = int(keys.get("n_views", (), "i"))
+        n_views = keys.integer("n_views")
         if n_views < 1:
             raise SensingError(f"{path}: n_views must be at least 1, got {n_views}")
         T_object = keys.get("T_world_object", (4, 4)) if keys.has("T_world_object") else None
@@ -127,14 +131,14 @@ def read_scanset(path: str | Path) -> ScanSet:
                 )
             if not np.isfinite(depth).any():
                 raise SensingError(f"{path}: '{prefix}depth' holds no valid pixel (all NaN)")
-            intrinsics = None
-            if keys.has(prefix + "intrinsics"):
-                fx, fy, cx, cy = keys.get(prefix + "intrinsics", (4,)).tolist()
-                intrinsics = Intrinsics(fx, fy, cx, cy)
             labels = None
             if keys.has(prefix + "labels"):
                 labels = keys.get(prefix + "labels", depth.shape, "i")
             try:
+                intrinsics = None
+                if keys.has(prefix + "intrinsics"):
+                    fx, fy, cx, cy = keys.get(prefix + "intrinsics", (4,)).tolist()
+                    intrinsics = Intrinsics(fx, fy, cx, cy)
                 view = RangeScan(
                     depth=depth,
                     T_world_sensor=keys.get(prefix + "T_world_sensor", (4, 4)),

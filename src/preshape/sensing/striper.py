@@ -37,12 +37,11 @@ from preshape.sensing.scan import (
     RangeScan,
     ScanSet,
     check_transform,
+    grid_shape,
 )
 
 #: Default baseline angle between the camera rays and the laser light (rad): 30 degrees.
 DEFAULT_BASELINE = float(np.radians(30.0))
-#: Largest grid one view may have, to catch a pixel size given in millimetres by mistake.
-MAX_PIXELS = 4_000_000
 # Shadow rays start this far (m) off the surface so they do not hit the triangle they leave.
 _SHADOW_OFFSET = 1e-6
 
@@ -188,12 +187,12 @@ def _scan_view(
     lo, hi = local.min(axis=0), local.max(axis=0)
     # Half a pixel off the outline, so that rays do not graze the object's extreme edges exactly.
     origin = lo[:2] - margin - pixel / 2
-    h, w = (np.floor((hi[1::-1] - origin[::-1] + margin) / pixel).astype(int) + 1).tolist()
-    if h * w > MAX_PIXELS:
-        raise SensingError(
-            f"view {view_id} would need {h} x {w} pixels at pixel = {pixel} m; "
-            f"accepted: at most {MAX_PIXELS} (is the pixel size in metres?)"
-        )
+    h, w = grid_shape(
+        hi[:2] - origin + margin,
+        pixel,
+        what=f"view {view_id}",
+        hint=" (are the pixel size and the mesh in metres?)",
+    )
     depth_min, depth_max = float(lo[2]), float(hi[2])
     start = depth_min - max(margin, pixel)
 
