@@ -17,16 +17,12 @@ from typing import Any
 
 import numpy as np
 import plyfile
-import pytest
 import trimesh
 from PIL import Image
 
 from preshape.errors import PreshapeError
 from preshape.segmentation import segment
-from preshape.sensing.objects import cuboid
 from preshape.sensing.readers import read_cloud, read_input
-from preshape.sensing.scanfile import write_scanset
-from preshape.sensing.striper import scan_object
 
 #: Cases per reader; each family below runs at least this many.
 CASES = 300
@@ -116,15 +112,6 @@ class Outcomes:
 
 
 # ---- scan files -----------------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def scan_members(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
-    """The ``.npy`` members of a valid two-view scan file of a small cuboid."""
-    path = tmp_path_factory.mktemp("scan") / "scan.npz"
-    write_scanset(path, scan_object(cuboid((0.03, 0.02, 0.02)), pixel=2e-3))
-    with zipfile.ZipFile(path) as archive:
-        return {info.filename: archive.read(info) for info in archive.infolist()}
 
 
 def npy_bytes(array: np.ndarray) -> bytes:

@@ -21,11 +21,8 @@ from preshape.cli.main import main
 from preshape.errors import SegmentationError, SensingError
 from preshape.files import MAX_ELEMENTS
 from preshape.segmentation import segment
-from preshape.sensing.objects import cuboid
 from preshape.sensing.readers import read_cloud, read_input
 from preshape.sensing.scan import PointCloud
-from preshape.sensing.scanfile import write_scanset
-from preshape.sensing.striper import scan_object
 
 T_CAMERA = [[1.0, 0, 0, 0.0], [0, -1.0, 0, 0], [0, 0, -1.0, 0.5], [0, 0, 0, 1.0]]
 CAMERA = {"fx": 60.0, "fy": 60.0, "cx": 11.5, "cy": 9.5, "T_world_camera": T_CAMERA}
@@ -43,14 +40,6 @@ def npy_header(descr: str, shape: object, *, version: int = 1) -> bytes:
     size = 4 if version == 2 else 2
     body += b" " * (-(6 + 2 + size + len(body) + 1) % 64) + b"\n"
     return b"\x93NUMPY" + bytes([version, 0]) + len(body).to_bytes(size, "little") + body
-
-
-@pytest.fixture(scope="module")
-def scan_members(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
-    path = tmp_path_factory.mktemp("scan") / "scan.npz"
-    write_scanset(path, scan_object(cuboid((0.03, 0.02, 0.02)), pixel=2e-3))
-    with zipfile.ZipFile(path) as archive:
-        return {info.filename: archive.read(info) for info in archive.infolist()}
 
 
 def write_zip(path: Path, members: dict[str, bytes]) -> Path:

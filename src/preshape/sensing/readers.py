@@ -40,7 +40,7 @@ def load_mesh(path: str | Path, *, max_elements: int = MAX_ELEMENTS) -> trimesh.
     """
     path = Path(path)
     if not path.is_file():
-        raise SensingError(f"{path}: no such file")
+        raise SensingError(f"{path}: " + ("not a file" if path.exists() else "no such file"))
     if path.suffix.lower() == ".ply":
         ply_has_faces(path, max_elements=max_elements)
     try:
