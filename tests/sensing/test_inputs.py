@@ -77,9 +77,9 @@ def test_npy_depth_in_metres_with_explicit_camera(tmp_path: Path) -> None:
     ("changes", "message"),
     [
         ({"fx": None}, "camera file lacks fx"),
-        ({"fy": -3.0}, "fy must be a positive number"),
+        ({"fy": -3.0}, "fy must be a number of pixels in [1"),
         ({"cx": "7"}, "'cx' must be a finite number"),
-        ({"depth_scale": 0}, "'depth_scale' must be positive"),
+        ({"depth_scale": 0}, "'depth_scale' must be in [1e-06, 1] m per PNG unit"),
         ({"T_world_camera": np.eye(3).tolist()}, "must be a 4x4 array"),
         ({"T_world_camera": [[1, 2], [3]]}, "4x4 array of numbers"),
         ({"T_world_camera": (2 * np.eye(4)).tolist()}, "rigid transform"),

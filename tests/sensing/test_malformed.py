@@ -95,7 +95,7 @@ def test_pinhole_intrinsics_in_a_scan_file_must_be_positive_and_finite(
     for fx in (0.0, -5.0, np.nan, np.inf):
         k = npy(np.array([fx, 60.0, 10.0, 10.0]))
         path = write_zip(tmp_path / "k.npz", {**scan_members, "view0.intrinsics.npy": k})
-        with pytest.raises(SensingError, match="view 0: intrinsics fx must be a positive"):
+        with pytest.raises(SensingError, match=r"view 0: intrinsics fx must be a number of pixels"):
             read_input(path)
 
 
@@ -241,8 +241,13 @@ def test_a_one_channel_npy_depth_is_read(tmp_path: Path, camera: Path) -> None:
         (json.dumps(CAMERA).replace("60.0", "1e400", 1), "number at /fx is inf"),
         (json.dumps({**CAMERA, "fx": "[" * 100_000 + "]" * 100_000}), "'fx' must be a finite"),
         ("[" * 100_000 + "]" * 100_000, "nested deeper than 64 levels"),
-        (json.dumps({**CAMERA, "fx": 0}), "fx must be a positive number"),
-        (json.dumps({**CAMERA, "fy": -2.0}), "fy must be a positive number"),
+        (json.dumps({**CAMERA, "fx": 0}), r"fx must be a number of pixels in \[1, 1e\+06\]"),
+        (json.dumps({**CAMERA, "fy": -2.0}), r"fy must be a number of pixels in \[1"),
+        (json.dumps({**CAMERA, "fx": 1e300}), r"fx must be a number of pixels in \[1"),
+        (json.dumps({**CAMERA, "fy": 1e-300}), r"fy must be a number of pixels in \[1"),
+        (json.dumps({**CAMERA, "cy": 1e300}), r"cy must be a number of pixels in \[-1e\+06"),
+        (json.dumps({**CAMERA, "depth_scale": 1e15}), r"'depth_scale' must be in \[1e-06, 1\]"),
+        (json.dumps({**CAMERA, "depth_scale": 1e-300}), r"'depth_scale' must be in"),
         (json.dumps({**CAMERA, "T_world_camera": [["1", "0", "0", "0"]] * 4}), "finite number"),
         (json.dumps({**CAMERA, "T_world_camera": [[True, 0, 0, 0]] * 4}), "finite number"),
         (
@@ -352,6 +357,19 @@ def test_a_point_a_sensor_cannot_see_is_refused(tmp_path: Path, axis: int) -> No
     path.write_bytes(pcd(points))
     with pytest.raises(SensingError, match=r"points reach 1e\+20 m; accepted: finite values"):
         read_input(path)
+
+
+@pytest.mark.parametrize("viewpoint", [[0.0, 0.0], [0.0, np.nan, 1.0], "up"])
+def test_a_viewpoint_option_must_be_a_point(tmp_path: Path, viewpoint: object) -> None:
+    path = tmp_path / "cloud.pcd"
+    path.write_bytes(pcd(POINTS))
+    with pytest.raises(SensingError, match="viewpoint must be 3 finite coordinates"):
+        read_input(path, viewpoint=viewpoint)
+
+
+def test_a_mesh_name_too_long_for_the_file_system_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(SensingError, match="cannot be read"):
+        read_input(tmp_path / ("m" * 300 + ".stl"))
 
 
 def test_identical_points_give_a_reason_not_a_grid_size() -> None:

@@ -9,8 +9,9 @@ The camera file is a JSON object::
 ``fx, fy, cx, cy`` are pinhole intrinsics in pixels (camera frame: x right, y down, z along
 the optical axis; pixel (row r, column c) looks through ``((c - cx) / fx, (r - cy) / fy, 1)``),
 ``T_world_camera`` the camera-to-world pose (4 x 4, metres) and ``depth_scale`` (optional)
-the metres per PNG unit, default 0.001 (millimetres). Depth is measured along z; 0 in a PNG,
-and 0 or NaN in a ``.npy``, mean no return. A ``.npy`` of shape (H, W, 1) is taken as (H, W).
+the metres per PNG unit, default 0.001 (millimetres), from 1e-6 to 1. Depth is measured along
+z; 0 in a PNG, and 0 or NaN in a ``.npy``, mean no return. A ``.npy`` of shape (H, W, 1) is
+taken as (H, W).
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ from preshape.files import MAX_ELEMENTS, check_count, read_json, read_npy
 from preshape.sensing.scan import FloatArray, Intrinsics, RangeScan, ScanSet, check_transform
 
 _INTRINSICS = ("fx", "fy", "cx", "cy")
+#: Finest depth unit of a PNG (m): a micrometre.
+MIN_DEPTH_SCALE = 1e-6
 
 
 def read_camera(path: str | Path) -> tuple[Intrinsics, FloatArray, float]:
@@ -43,8 +46,11 @@ def read_camera(path: str | Path) -> tuple[Intrinsics, FloatArray, float]:
     values = {
         key: _number(path, key, data.get(key, 0.001)) for key in (*_INTRINSICS, "depth_scale")
     }
-    if values["depth_scale"] <= 0:
-        raise SensingError(f"{path}: 'depth_scale' must be positive, got {values['depth_scale']}")
+    if not MIN_DEPTH_SCALE <= values["depth_scale"] <= 1.0:
+        raise SensingError(
+            f"{path}: 'depth_scale' must be in [{MIN_DEPTH_SCALE:g}, 1] m per PNG unit, "
+            f"got {values['depth_scale']}"
+        )
     rows = data["T_world_camera"]
     if not (
         isinstance(rows, list)

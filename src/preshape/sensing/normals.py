@@ -155,6 +155,17 @@ def _cross(u: FloatArray, v: FloatArray) -> FloatArray:
     )
 
 
+def _viewpoint(viewpoint: ArrayLike) -> FloatArray:
+    """A viewpoint given by the caller as 3 finite coordinates (m)."""
+    try:
+        point = np.asarray(viewpoint, dtype=np.float64)
+    except (TypeError, ValueError):
+        point = np.empty(0)
+    if point.shape != (3,) or not np.all(np.isfinite(point)):
+        raise SensingError(f"viewpoint must be 3 finite coordinates (m), got {viewpoint!r}")
+    return point
+
+
 def estimate_normals(
     points: ArrayLike, *, k: int = 16, viewpoint: ArrayLike | None = None
 ) -> FloatArray:
@@ -178,7 +189,7 @@ def estimate_normals(
     )
     normals = np.where(planar[:, None], fitted, (0.0, 0.0, 1.0))
     if viewpoint is not None:
-        towards = np.asarray(viewpoint, dtype=np.float64) - p
+        towards = _viewpoint(viewpoint) - p
     else:
         outward = p - p.mean(axis=0)
         outward[:, 2] = 0.0

@@ -39,8 +39,11 @@ def load_mesh(path: str | Path, *, max_elements: int = MAX_ELEMENTS) -> trimesh.
     a face naming a vertex that does not exist, or faces that all have zero area.
     """
     path = Path(path)
-    if not path.is_file():
-        raise SensingError(f"{path}: " + ("not a file" if path.exists() else "no such file"))
+    try:
+        if not path.is_file():
+            raise SensingError(f"{path}: " + ("not a file" if path.exists() else "no such file"))
+    except OSError as error:  # a name too long for the file system, say
+        raise SensingError(f"{path}: cannot be read ({error.strerror or error})") from None
     if path.suffix.lower() == ".ply":
         ply_has_faces(path, max_elements=max_elements)
     try:

@@ -86,9 +86,14 @@ def check_transform(name: str, T: FloatArray, *, tolerance: float = 1e-6) -> Non
         raise SensingError(f"{name} must be a proper rotation (determinant +1), not a mirror")
 
 
+#: Bound (pixels) of a pinhole camera's focal lengths and principal point.
+MAX_INTRINSIC = 1e6
+
+
 @dataclass(frozen=True)
 class Intrinsics:
-    """Pinhole intrinsics in pixels: focal lengths ``fx, fy``, principal point ``cx, cy``."""
+    """Pinhole intrinsics in pixels: focal lengths ``fx, fy`` in [1, :data:`MAX_INTRINSIC`]
+    and principal point ``cx, cy`` within ±:data:`MAX_INTRINSIC` (any real camera's are)."""
 
     fx: float
     fy: float
@@ -100,9 +105,12 @@ class Intrinsics:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise SensingError(f"intrinsics {name} must be a number, got {value!r}")
-            if not math.isfinite(value) or (name in ("fx", "fy") and value <= 0):
-                kind = "a positive" if name in ("fx", "fy") else "a finite"
-                raise SensingError(f"intrinsics {name} must be {kind} number, got {value!r}")
+            low = 1.0 if name in ("fx", "fy") else -MAX_INTRINSIC
+            if not low <= float(value) <= MAX_INTRINSIC:
+                raise SensingError(
+                    f"intrinsics {name} must be a number of pixels in [{low:g}, "
+                    f"{MAX_INTRINSIC:g}], got {value!r}"
+                )
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,6 +164,17 @@ class RangeScan:
         if origin.shape != (2,) or not np.all(np.isfinite(origin)):
             raise SensingError(f"origin must be 2 finite numbers, got {origin.tolist()}")
         check_coordinates("origin", origin)
+        h, w = depth.shape
+        if self.intrinsics is None:
+            corners = origin + np.array([w - 1, h - 1]) * self.pixel_size
+        else:
+            # The rays' widest spread in x and y at the farthest depth.
+            k = self.intrinsics
+            far = float(np.nanmax(np.abs(depth))) if np.isfinite(depth).any() else 0.0
+            corners = far * np.array(
+                [max(k.cx, w - 1 - k.cx) / k.fx, max(k.cy, h - 1 - k.cy) / k.fy]
+            )
+        check_coordinates("the grid's x and y", corners)
         object.__setattr__(self, "depth", depth)
         object.__setattr__(self, "T_world_sensor", T)
         object.__setattr__(self, "origin", origin)
