@@ -128,7 +128,7 @@ def bench_ycb(folder: Path | None, limit: int | None) -> None:
     print(f"\nYCB objects in {folder}: {len(entries)}, paper hand, ±10 mm wrist error")
     for entry in entries:
         marks = []
-        scans = read_input(folder / entry["mesh"], source=entry["name"])  # scanned once
+        scans = read_input(entry.mesh, source=entry.name)  # scanned once
         for task in TASKS:
             try:
                 plan = preshape.plan(scans, task=task, hand=HAND, wrist_error=WRIST_ERROR)
@@ -137,7 +137,7 @@ def bench_ycb(folder: Path | None, limit: int | None) -> None:
                 break
             found[task] += bool(plan.grasps)
             marks.append(f"{task} {len(plan.grasps)}")
-        print(f"  {entry['name']:<28s} " + ", ".join(marks))
+        print(f"  {entry.name:<28s} " + ", ".join(marks))
     print(f"  {len(entries)} objects in {time.perf_counter() - start:.0f} s")
     for task in TASKS:
         share = found[task] / len(entries) if entries else float("nan")

@@ -4,9 +4,10 @@
 Every reader of the package goes through here, so that a malformed file gives the package's own
 error, of the stage's class, with a message naming the file and the problem:
 
-- a document is at most :data:`MAX_TEXT_BYTES` bytes of UTF-8, nested at most
-  :data:`MAX_DEPTH` levels, with integers within ±2⁶³, no NaN or infinity and no lone
-  surrogate in a string (JSON's ``\\ud800`` escape makes one; it is not Unicode text);
+- a document is at most :data:`MAX_TEXT_BYTES` bytes of UTF-8 (a byte-order mark is
+  dropped), nested at most :data:`MAX_DEPTH` levels, with integers within ±2⁶³, no NaN or
+  infinity and no lone surrogate in a string (JSON's ``\\ud800`` escape makes one; it is not
+  Unicode text);
 - an array declares its shape and dtype in its header: numbers (bool, integer, float) or a
   string, no objects, at most ``max_elements`` (default :data:`MAX_ELEMENTS`) elements, and
   the data that follows must be exactly what the header declares.
@@ -88,7 +89,7 @@ def read_text(path: str | Path, *, error: ErrorClass, what: str) -> str:
             f"accepted: at most {MAX_TEXT_BYTES}"
         )
     try:
-        return raw.decode("utf-8")
+        return raw.decode("utf-8-sig")  # the byte-order mark some editors write is dropped
     except UnicodeDecodeError as failure:
         raise error(
             f"{what} {str(path)!r} is not UTF-8 text (byte {failure.start}: {failure.reason})"

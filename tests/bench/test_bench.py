@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import asdict
 from pathlib import Path
 
@@ -23,7 +24,7 @@ from preshape.bench import (
 )
 from preshape.bench.run import RESULTS, read_results
 from preshape.cli.main import main
-from preshape.errors import PlanningError
+from preshape.errors import PlanningError, SimError
 from preshape.hand import TrajectoryKind, forward_kinematics, load_hand
 from preshape.planning import PlanOptions, plan
 from preshape.sensing.fusion import fuse
@@ -230,6 +231,13 @@ def test_cli_runs_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     # A changed configuration does not mix with the results already there.
     assert main([*args[:-2], "--trials", "2", "--out", str(tmp_path / "out")]) == 2
     assert "another configuration" in capsys.readouterr().err
+    # A damaged configuration is named, not a traceback; a damaged record ends the results.
+    (tmp_path / "out" / "config.json").write_bytes(b'{"trials": 1\xff')
+    assert main(args) == 2
+    assert "benchmark configuration" in capsys.readouterr().err
+    results = tmp_path / "out" / RESULTS
+    results.write_bytes(results.read_bytes() + b'{"object": 3}\n')
+    assert [r["object"] for r in read_results(results)] == ["cube"]
 
 
 @pytest.mark.parametrize(
@@ -237,7 +245,7 @@ def test_cli_runs_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     [
         (lambda p: p / "missing", "expected 'builtin' or a folder"),
         (lambda p: p, "no meshes"),
-        (lambda p: (p / "manifest.json").write_text("{not json") and p, "cannot be read"),
+        (lambda p: (p / "manifest.json").write_text("{not json") and p, "is not valid JSON"),
         (lambda p: (p / "manifest.json").write_text('{"objects": [{"x": 1}]}') and p, "must be"),
         (lambda p: (p / "bad.ply").write_text("not a mesh") and p, "bad.ply"),
     ],
@@ -345,3 +353,49 @@ def test_report_gives_each_objects_outcome_and_the_ceiling_of_what_is_planned(
     assert "| b | no grasp |" in markdown
     assert f"- b, precision: {first} (and 1 more)" in markdown
     assert "| c |" not in markdown
+
+
+def _folder_with_manifest(folder: Path, entries: list[dict[str, object]]) -> Path:
+    """``folder/thing/mesh.stl`` and ``folder/other/mesh.stl`` (30 mm cubes), ``folder/../
+    outside.stl`` and a manifest of ``entries``."""
+    for name in ("thing", "other"):
+        (folder / name).mkdir(parents=True)
+        trimesh.creation.box((0.03, 0.03, 0.03)).export(folder / name / "mesh.stl")
+    trimesh.creation.box((0.03, 0.03, 0.03)).export(folder.parent / "outside.stl")
+    (folder / "manifest.json").write_text(json.dumps({"objects": entries}))
+    return folder
+
+
+@pytest.mark.parametrize(
+    ("entries", "message"),
+    [
+        ([{"mesh": "thing/mesh.stl", "mass_kg": 10**400}], "mass_kg is out of range"),
+        ([{"mesh": "thing/mesh.stl", "mass_kg": "heavy"}], "mass_kg: expected a positive number"),
+        ([{"mesh": "thing/mesh.stl", "name": ["thing"]}], "name: expected a non-empty string"),
+        (
+            [{"mesh": "thing/mesh.stl", "collision": "../outside.stl"}],
+            "collision: expected a path inside the manifest's folder",
+        ),
+        ([{"mesh": "../outside.stl"}], "mesh: expected a path inside the manifest's folder"),
+        (
+            [{"mesh": "thing/mesh.stl"}, {"mesh": "other/mesh.stl", "name": "thing"}],
+            "are both named 'thing'; accepted: one object per name",
+        ),
+    ],
+    ids=["mass-huge", "mass-string", "name", "collision-up", "mesh-up", "same-name"],
+)
+def test_a_malformed_manifest_is_refused_by_the_benchmark(
+    tmp_path: Path, entries: list[dict[str, object]], message: str
+) -> None:
+    folder = _folder_with_manifest(tmp_path / "objects", entries)
+    with pytest.raises(SimError, match=re.escape(message)):
+        folder_objects(folder)
+
+
+def test_an_unnamed_manifest_entry_is_named_by_its_folder_for_names_too(tmp_path: Path) -> None:
+    folder = _folder_with_manifest(
+        tmp_path / "objects", [{"mesh": "thing/mesh.stl"}, {"mesh": "other/mesh.stl"}]
+    )
+    assert [o.name for o in folder_objects(folder)] == ["thing", "other"]
+    (obj,) = folder_objects(folder, names=("other",))
+    assert obj.name == "other"

@@ -239,17 +239,72 @@ def test_limits_that_allow_no_preshape_are_rejected(joint: int, lower: float, up
 def test_file_errors_name_the_file_and_what_is_accepted(tmp_path: Path) -> None:
     with pytest.raises(HandError, match="expected a built-in name"):
         load_hand("no-such-hand")
-    with pytest.raises(HandError, match="cannot be read"):
+    with pytest.raises(HandError, match=r"missing\.toml': no such file"):
         load_hand(tmp_path / "missing.toml")
     bad = tmp_path / "bad.toml"
     bad.write_text("name = [")
-    with pytest.raises(HandError, match="is not valid toml"):
+    with pytest.raises(HandError, match="is not valid TOML"):
         load_hand(bad)
     bad_json = tmp_path / "bad.json"
     bad_json.write_text("{")
-    with pytest.raises(HandError, match="is not valid json"):
+    with pytest.raises(HandError, match="is not valid JSON"):
         load_hand(bad_json)
     top = tmp_path / "list.json"
     top.write_text("[1]")
     with pytest.raises(HandError, match="hand: expected a table"):
         load_hand(top)
+
+
+def _paper_toml() -> str:
+    return resources.files("preshape.hand").joinpath("builtin", "paper.toml").read_text()
+
+
+HUGE = 10**400  # math.isfinite raises OverflowError on it
+DEEP = 100_000  # levels: Python's parsers recurse, and run out of stack long before this
+
+
+@pytest.mark.parametrize(
+    ("suffix", "content", "message"),
+    [
+        (".json", json.dumps(_paper_dict()).replace("0.008", str(HUGE), 1).encode(), "2^63"),
+        (".toml", _paper_toml().replace("0.008", str(HUGE), 1).encode(), "2^63"),
+        (
+            ".json",
+            json.dumps(_paper_dict() | {"description": "é"}, ensure_ascii=False).encode("latin-1"),
+            "UTF-8",
+        ),
+        (".toml", _paper_toml().replace("Anthropomorphic", "Hände").encode("latin-1"), "UTF-8"),
+        (".toml", _paper_toml().encode("utf-16"), "not UTF-8 text"),
+        # A lone surrogate is valid JSON but not text: printing the hand's name would crash.
+        (".json", json.dumps(_paper_dict() | {"name": "\ud800"}).encode(), "lone surrogate"),
+        (".json", b'{"name": ' + b"[" * DEEP + b"]" * DEEP + b"}", "nested deeper than 64"),
+        (".toml", b"name = " + b"[" * DEEP + b"]" * DEEP, "nested deeper than 64"),
+    ],
+    ids=[
+        "huge-json",
+        "huge-toml",
+        "latin1-json",
+        "latin1-toml",
+        "utf16-toml",
+        "surrogate-json",
+        "deep-json",
+        "deep-toml",
+    ],
+)
+def test_a_hand_file_that_is_not_a_readable_document_is_a_hand_error(
+    tmp_path: Path, suffix: str, content: bytes, message: str
+) -> None:
+    path = tmp_path / f"hand{suffix}"
+    path.write_bytes(content)
+    with pytest.raises(HandError, match=r"hand file '.*hand") as refused:
+        load_hand(path)
+    assert message in str(refused.value)
+
+
+def test_a_description_given_as_a_dict_with_a_huge_integer_is_a_hand_error() -> None:
+    data = _paper_dict()
+    data["digits"][1]["links"][0]["length"] = HUGE
+    with pytest.raises(
+        HandError, match=r"digits\[1\]\.links\[0\]\.length: expected a finite number"
+    ):
+        hand_from_dict(data)

@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -258,3 +259,164 @@ def test_fixed_abduction_is_used_as_given(exact: Exact) -> None:
     result = plan_features(features, task="precision", options=PlanOptions(fixed_abduction=0.2))
     for grasp in result.grasps:
         assert grasp.joints["preshape"].abduction == pytest.approx(0.2)
+
+
+@pytest.fixture(scope="module")
+def lateral_plan() -> dict[str, Any]:
+    """The plan file content of the cuboid scene's LATERAL plan, as read back from JSON."""
+    data: dict[str, Any] = json.loads(json.dumps(plan_to_dict(plan("cuboid", task="lateral"))))
+    return data
+
+
+def _changed(data: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
+    """A copy of ``data`` with the entry at ``path`` ("grasps.0.joints.expanded.thumb.1")
+    set to ``value``."""
+    changed = json.loads(json.dumps(data))
+    *keys, last = (int(key) if key.isdigit() else key for key in path.split("."))
+    target = changed
+    for key in keys:
+        target = target[key]
+    target[last] = value
+    return changed
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (lambda text: text.replace('"n_views": 2', f'"n_views": {10**400}'), "beyond ±2^63"),
+        (lambda text: text.replace('"lateral"', '"latéral"').encode("latin-1"), "not UTF-8"),
+        (lambda text: text.encode("utf-16"), "not UTF-8"),
+        (
+            lambda text: text.replace(
+                '"timings": {', '"timings": {"x": ' + "[" * 10**5 + "]" * 10**5 + ", "
+            ),
+            "nested deeper than 64",
+        ),
+    ],
+    ids=["huge-integer", "latin-1", "utf-16", "deep"],
+)
+def test_a_plan_file_that_is_not_a_readable_document_is_a_planning_error(
+    tmp_path: Path,
+    lateral_plan: dict[str, Any],
+    content: Callable[[str], str | bytes],
+    message: str,
+) -> None:
+    text = content(json.dumps(lateral_plan))
+    path = tmp_path / "plan.json"
+    if isinstance(text, str):
+        path.write_text(text, encoding="utf-8")
+    else:
+        path.write_bytes(text)
+    with pytest.raises(PlanningError, match=r"plan file '.*plan\.json'") as refused:
+        read_plan(path)
+    assert message in str(refused.value)
+
+
+def test_a_plan_given_as_a_dict_with_a_huge_integer_is_a_planning_error(
+    lateral_plan: dict[str, Any],
+) -> None:
+    with pytest.raises(
+        PlanningError, match=r"plan\.grasps\[0\]\.aperture_plane_z: expected a finite"
+    ):
+        validate_plan(_changed(lateral_plan, "grasps.0.aperture_plane_z", 10**400))
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"),
+    [
+        (
+            "grasps.0.joints.expanded.thumb",
+            [0.1, 0.2],
+            r"joints\.expanded\.thumb: expected 3 joint values \['proximal', 'middle', 'distal'\]",
+        ),
+        (
+            "grasps.0.joints.grasp.finger1",
+            [0.1, 0.2, 0.1, 0.0],
+            r"joints\.grasp\.finger1: expected 3 joint values",
+        ),
+        (
+            "grasps.0.joints.expanded.thumb.1",
+            100.0,
+            r"joints\.expanded\.thumb\[1\]: expected radians in \[0, 1\.74533\], the middle "
+            r"joint's limits of hand 'paper', to within 1e-06, got 100\.0",
+        ),
+        (
+            "grasps.0.joints.preshape.finger2.0",
+            -0.01,
+            r"joints\.preshape\.finger2\[0\]: expected radians in \[0, 1\.91986\]",
+        ),
+        (
+            "grasps.0.joints.grasp.thumb.2",
+            0.05,
+            r"joints\.grasp\.thumb\[2\]: expected 0\.\d+ = 0\.666667 \* middle \+ 0 radians, the "
+            r"distal joint's coupling of hand 'paper'",
+        ),
+        (
+            "grasps.0.joints.expanded.abduction",
+            1.0,
+            r"joints\.expanded\.abduction: expected radians in \[-0\.523599, 0\.785398\], the "
+            r"abduction limits of hand 'paper'",
+        ),
+        (
+            "grasps.0.contacts.0.link",
+            4,
+            r"contacts\[0\]\.link: expected a link of hand 'paper', 0 to 2, or 3 for the fingertip",
+        ),
+    ],
+    ids=["short", "long", "100-rad", "below-lower", "off-coupling", "abduction", "link"],
+)
+def test_joints_and_contact_links_must_fit_the_hand_of_the_plan(
+    lateral_plan: dict[str, Any], path: str, value: Any, message: str
+) -> None:
+    with pytest.raises(PlanningError, match=rf"plan file field plan\.grasps\[0\]\.{message}"):
+        validate_plan(_changed(lateral_plan, path, value))
+
+
+KNOWN = r": expected the id of one of plan\.features, \[0, 1, 2, 3, 4\], got"
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"),
+    [
+        ("grasps.0.digit_features.finger1", 7, rf"grasps\[0\]\.digit_features\.finger1{KNOWN} 7"),
+        ("grasps.0.contacts.2.feature", 99, rf"grasps\[0\]\.contacts\[2\]\.feature{KNOWN} 99"),
+        (
+            "failures",
+            [{"thumb": 0, "finger1": 12, "finger2": 1, "reason": "x"}],
+            rf"failures\[0\]\.finger1{KNOWN} 12",
+        ),
+        ("features.3.id", 0, r"features\[3\]\.id: expected an id no other feature has, got 0"),
+    ],
+    ids=["digit-features", "contact", "failure", "duplicate-id"],
+)
+def test_feature_ids_must_name_features_of_the_plan(
+    lateral_plan: dict[str, Any], path: str, value: Any, message: str
+) -> None:
+    with pytest.raises(PlanningError, match=rf"plan file field plan\.{message}"):
+        validate_plan(_changed(lateral_plan, path, value))
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        "wrist_error.2",
+        "timings.planning",
+        "features.0.area",
+        "grasps.0.quality.epsilon",
+        "grasps.0.quality.min_friction",
+        "grasps.0.quality.friction",
+        "grasps.0.leeway.clearance",
+        "grasps.0.leeway.wrist_error.0",
+        "grasps.0.leeway.travel",
+        "grasps.0.closure.actual",
+        "grasps.0.closure.digits.finger2.projected",
+        "grasps.0.task_deviation",
+        "input.n_points",
+    ],
+)
+def test_quantities_that_cannot_be_negative_are_refused(
+    lateral_plan: dict[str, Any], path: str
+) -> None:
+    field = "plan" + "".join(f"[{key}]" if key.isdigit() else f".{key}" for key in path.split("."))
+    with pytest.raises(PlanningError, match=rf"plan file field {re.escape(field)}: expected a"):
+        validate_plan(_changed(lateral_plan, path, -1 if path == "input.n_points" else -0.01))

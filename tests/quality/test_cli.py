@@ -60,14 +60,14 @@ def test_table_output(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
 @pytest.mark.parametrize(
     ("content", "message"),
     [
-        ("not json", "is not JSON"),
+        ("not json", "is not valid JSON"),
         ('{"points": []}', '"contacts" list'),
         ('{"contacts": [{"point": [0, 0, 0]}]}', 'must have "point" and "normal"'),
         ('{"contacts": [{"point": [0, 0], "normal": [1, 0, 0]}]}', "must be 3 numbers"),
         (
             '{"contacts": [{"point": [0, 0, NaN], "normal": [1, 0, 0]}, '
             '{"point": [1, 0, 0], "normal": [-1, 0, 0]}]}',
-            "must be finite",
+            "NaN is not a number JSON allows",
         ),
         (
             '{"contacts": [{"point": [0, 0, 0], "normal": [0, 0, 0]}, '
@@ -89,6 +89,39 @@ def test_malformed_file_is_one_line_and_exit_2(
 
 def test_missing_file_and_bad_mu(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["quality", str(tmp_path / "absent.json")]) == 2
-    assert "cannot read" in capsys.readouterr().err
+    assert "absent.json': no such file" in capsys.readouterr().err
     assert main(["quality", str(_tripod_file(tmp_path)), "--mu", "-1"]) == 2
     assert "--mu must be a finite number >= 0" in capsys.readouterr().err
+
+
+TRIPOD = json.dumps(
+    {
+        "contacts": [
+            {"point": [0.04, 0, 0], "normal": [1, 0, 0]},
+            {"point": [-0.02, 0.035, 0], "normal": [-0.5, 0.866, 0]},
+            {"point": [-0.02, -0.035, 0], "normal": [-0.5, -0.866, 0]},
+        ]
+    }
+)
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (TRIPOD.replace("0.04", str(10**400)).encode(), "is out of range (beyond ±2^63)"),
+        (TRIPOD.replace("{", "[" * 100_000 + "]" * 100_000 + ", {", 1).encode(), "nested deeper"),
+        (b'{"contacts": [], "note": "d\xe9j\xe0 vu"}', "is not UTF-8 text"),
+        (TRIPOD.encode("utf-16"), "is not UTF-8 text"),
+    ],
+    ids=["huge-integer", "deep", "latin-1", "utf-16"],
+)
+def test_a_contacts_file_that_is_not_a_readable_document_is_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], content: bytes, message: str
+) -> None:
+    path = tmp_path / "contacts.json"
+    path.write_bytes(content)
+    assert main(["quality", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert f"preshape quality: error: contacts file '{path}'" in err
+    assert message in err

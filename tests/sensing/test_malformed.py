@@ -265,6 +265,13 @@ def test_bad_camera_files_are_refused(tmp_path: Path, text: str, message: str) -
         read_input(image)
 
 
+def test_a_camera_file_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
+    image = tmp_path / "depth.png"
+    Image.fromarray(depth_mm()).save(image)
+    (tmp_path / "depth.json").write_bytes(json.dumps(CAMERA).encode("utf-8-sig"))
+    assert read_input(image).views[0].intrinsics.fx == CAMERA["fx"]  # type: ignore[union-attr]
+
+
 @pytest.mark.parametrize("encoding", ["latin-1", "utf-16", "utf-32"])
 def test_a_camera_file_in_another_encoding_is_refused(tmp_path: Path, encoding: str) -> None:
     image = tmp_path / "depth.png"

@@ -1,6 +1,7 @@
 """Objects as convex pieces with a mass, from meshes, manifests and scenes."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,7 @@ import trimesh
 
 from preshape.errors import SimError
 from preshape.sim import DEFAULT_DENSITY, convex_pieces, load_object, make_object
+from preshape.sim.objects import read_manifest
 
 
 def _box(size: tuple[float, float, float], centre: tuple[float, float, float]) -> trimesh.Trimesh:
@@ -78,7 +80,7 @@ def test_the_manifest_gives_mass_and_collision_mesh(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("{not json", "cannot be read"),
+        ("{not json", "is not valid JSON"),
         ('{"objects": {"mesh": "mesh.stl"}}', "must be"),
         (
             '{"objects": [{"mesh": "mesh.stl"}, {"collision": "c.stl"}]}',
@@ -110,3 +112,102 @@ def test_bad_objects_are_refused(tmp_path: Path) -> None:
         load_object(bad)
     with pytest.raises(SimError, match="mass"):
         make_object(_box((0.02,) * 3, (0, 0, 0.01)), name="box", mass=-1.0)
+
+
+def _manifest_beside_a_box(folder: Path, entry: dict[str, object]) -> Path:
+    """``folder/thing/mesh.stl`` (a 40 mm cube) and ``folder/manifest.json`` listing it as
+    ``entry`` (with ``mesh`` set); returns the mesh's path."""
+    (folder / "thing").mkdir()
+    _box((0.04, 0.04, 0.04), (0, 0, 0.02)).export(folder / "thing" / "mesh.stl")
+    (folder / "manifest.json").write_text(
+        json.dumps({"objects": [{"mesh": "thing/mesh.stl", **entry}]})
+    )
+    return folder / "thing" / "mesh.stl"
+
+
+@pytest.mark.parametrize(
+    ("entry", "message"),
+    [
+        (
+            {"mass_kg": "heavy"},
+            r"objects\[0\]\.mass_kg: expected a positive number or null, got 'heavy'",
+        ),
+        ({"mass_kg": [1]}, r"objects\[0\]\.mass_kg: expected a positive number or null, got \[1\]"),
+        (
+            {"mass_kg": 10**400},
+            r"the integer at /objects/0/mass_kg is out of range",
+        ),
+        ({"mass_kg": -0.2}, r"objects\[0\]\.mass_kg: expected a positive number"),
+        ({"mass_kg": True}, r"objects\[0\]\.mass_kg: expected a positive number"),
+        ({"name": 3}, r"objects\[0\]\.name: expected a non-empty string, got 3"),
+        (
+            {"collision": "../outside.stl"},
+            r"objects\[0\]\.collision: expected a path inside the manifest's folder",
+        ),
+        (
+            {"collision": "ABSOLUTE"},
+            r"objects\[0\]\.collision: expected a path inside the manifest's folder",
+        ),
+        (
+            {"collision": ["c.stl"]},
+            r"objects\[0\]\.collision: expected a path relative to the manifest",
+        ),
+    ],
+    ids=[
+        "mass-string",
+        "mass-list",
+        "mass-huge",
+        "mass-negative",
+        "mass-bool",
+        "name",
+        "up",
+        "absolute",
+        "path-list",
+    ],
+)
+def test_a_malformed_manifest_entry_is_refused_by_its_field(
+    tmp_path: Path, entry: dict[str, object], message: str
+) -> None:
+    folder = tmp_path / "objects"
+    folder.mkdir()
+    _box((0.04, 0.04, 0.04), (0, 0, 0.02)).export(tmp_path / "outside.stl")
+    if entry.get("collision") == "ABSOLUTE":
+        entry = {"collision": str(tmp_path / "outside.stl")}
+    mesh = _manifest_beside_a_box(folder, entry)
+    where = re.escape(f"manifest '{folder / 'manifest.json'}': ")
+    with pytest.raises(SimError, match=where + message):
+        read_manifest(folder)
+    with pytest.raises(SimError, match=where + message):
+        load_object(mesh)
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b'{"objects": [{"mesh": "thing/mesh.stl", "note": "caf\xe9"}]}', "is not UTF-8 text"),
+        (b'{"objects": [' + b"[" * 100_000 + b"]" * 100_000 + b"]}", "nested deeper than 64"),
+        (
+            b'{"objects": [{"mesh": "thing/mesh.stl", "faces": 1' + b"0" * 400 + b"}]}",
+            "beyond ±2^63",
+        ),
+    ],
+    ids=["latin-1", "deep", "huge-integer"],
+)
+def test_a_manifest_that_is_not_a_readable_document_is_refused(
+    tmp_path: Path, content: bytes, message: str
+) -> None:
+    mesh = _manifest_beside_a_box(tmp_path, {})
+    (tmp_path / "manifest.json").write_bytes(content)
+    with pytest.raises(
+        SimError, match=re.escape(f"manifest '{tmp_path / 'manifest.json'}'")
+    ) as refused:
+        load_object(mesh)
+    assert message in str(refused.value)
+
+
+@pytest.mark.parametrize(
+    "mass", [10**400, "heavy", float("nan"), 0.0], ids=["huge", "string", "nan", "zero"]
+)
+def test_make_object_refuses_a_mass_that_is_not_a_positive_number(mass: object) -> None:
+    with pytest.raises(SimError, match="object mass: expected a positive number of kilograms"):
+        make_object(_box((0.02,) * 3, (0, 0, 0.01)), name="box", mass=mass)  # type: ignore[arg-type]

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import trimesh
@@ -14,7 +13,7 @@ from preshape.errors import SensingError, SimError
 from preshape.sensing.objects import procedural_set
 from preshape.sensing.readers import load_mesh
 from preshape.sensing.scenes import scene_names, scene_object
-from preshape.sim.objects import read_manifest
+from preshape.sim.objects import ManifestEntry, read_manifest
 
 MESH_SUFFIXES = (".ply", ".stl", ".obj", ".off", ".glb")
 
@@ -49,53 +48,52 @@ def builtin_objects(*, seed: int = 0) -> list[BenchObject]:
     return objects
 
 
-def _entries(folder: Path) -> list[dict[str, Any]]:
+def _entries(folder: Path) -> list[ManifestEntry]:
     """The entries of ``folder``'s manifest, else one per mesh file in it."""
     entries = read_manifest(folder)
     if entries is not None:
         return entries
     return [
-        {"name": p.stem, "mesh": p.name}
+        ManifestEntry(p.stem, p)
         for p in sorted(folder.iterdir())
         if p.suffix.lower() in MESH_SUFFIXES
     ]
 
 
 def folder_objects(folder: str | Path, *, names: tuple[str, ...] = ()) -> list[BenchObject]:
-    """The meshes of ``folder``: those its ``manifest.json`` lists (``mesh``, optional
-    ``collision`` and ``mass_kg``, paths relative to the folder), else every mesh file
-    (``.ply``, ``.stl``, ``.obj``, ``.off``, ``.glb``) in it. ``names`` keeps only those."""
+    """The meshes of ``folder``: those its ``manifest.json`` lists (``name``, ``mesh``,
+    optional ``collision`` and ``mass_kg``, paths inside the folder; checked by
+    :func:`~preshape.sim.objects.read_manifest`), else every mesh file (``.ply``, ``.stl``,
+    ``.obj``, ``.off``, ``.glb``) in it, named by its file name without suffix. Names must be
+    unique (the results are filed by name). ``names`` keeps only those."""
     root = Path(folder)
     if not root.is_dir():
         raise SimError(f"objects {str(folder)!r}: expected 'builtin' or a folder of meshes")
     entries = _entries(root)
-    if names:
-        known = {
-            str(e.get("name") or Path(str(e["mesh"])).parent.name or e["mesh"]) for e in entries
-        }
-        unknown = sorted(set(names) - known)
-        if unknown:
+    known = [entry.name for entry in entries]
+    for index, name in enumerate(known):
+        if name in known[:index]:
+            first = entries[known.index(name)].mesh
             raise SimError(
-                f"objects {', '.join(unknown)}: not in {str(folder)!r}; "
-                f"accepted: {', '.join(sorted(known))}"
+                f"objects folder {str(folder)!r}: {str(first)!r} and {str(entries[index].mesh)!r} "
+                f"are both named {name!r}; accepted: one object per name"
             )
+    unknown = sorted(set(names) - set(known))
+    if unknown:
+        raise SimError(
+            f"objects {', '.join(unknown)}: not in {str(folder)!r}; "
+            f"accepted: {', '.join(sorted(known))}"
+        )
     objects: list[BenchObject] = []
     for entry in entries:
-        mesh_path = root / str(entry["mesh"])
-        name = str(entry.get("name") or mesh_path.stem)
-        if names and name not in names:
+        if names and entry.name not in names:
             continue
-        mass = entry.get("mass_kg")
-        if mass is not None and not (isinstance(mass, int | float) and mass > 0):
-            raise SimError(f"object {name!r}: mass_kg must be a positive number, got {mass!r}")
         try:
-            mesh = load_mesh(mesh_path)
-            collision = (
-                load_mesh(root / str(entry["collision"])) if entry.get("collision") else None
-            )
+            mesh = load_mesh(entry.mesh)
+            collision = None if entry.collision is None else load_mesh(entry.collision)
         except SensingError as error:
             raise SimError(f"objects folder {str(folder)!r}: {error}") from None
-        objects.append(BenchObject(name, mesh, None if mass is None else float(mass), collision))
+        objects.append(BenchObject(entry.name, mesh, entry.mass, collision))
     if not objects:
         raise SimError(
             f"objects folder {str(folder)!r}: no meshes ({', '.join(MESH_SUFFIXES)}) "

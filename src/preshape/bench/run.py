@@ -16,6 +16,7 @@ import numpy as np
 from preshape.bench.naive import naive_grasp
 from preshape.bench.objects import BenchObject
 from preshape.errors import OutOfReachError, PlanningError, SimError
+from preshape.files import parse_json, read_json
 from preshape.hand import load_hand
 from preshape.planning import PlanOptions, Prepared, plan, plan_to_dict, prepare
 from preshape.sensing.fusion import TABLE_HEIGHT, fuse
@@ -182,16 +183,21 @@ def run_object(obj: BenchObject, config: BenchConfig) -> dict[str, Any]:
 
 
 def read_results(path: Path) -> list[dict[str, Any]]:
-    """The complete records of a results file; a last line cut short by an interruption is
-    dropped (that object runs again)."""
+    """The complete records of a results file; a last line cut short by an interruption (or
+    any line that is not an object's record) ends them (those objects run again)."""
     if not path.is_file():
         return []
     records = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:
-            break
+    # Line by line: a long run's results may be larger than one document is allowed to be.
+    with path.open("rb") as lines:
+        for line in lines:
+            try:
+                record = parse_json(line.decode("utf-8"), error=SimError, where=str(path))
+            except (SimError, UnicodeDecodeError):
+                break
+            if not (isinstance(record, dict) and isinstance(record.get("object"), str)):
+                break
+            records.append(record)
     return records
 
 
@@ -218,7 +224,7 @@ def run_benchmark(
     config_path = folder / "config.json"
     wanted = asdict(config)
     if config_path.is_file() and path.is_file():
-        found = json.loads(config_path.read_text(encoding="utf-8"))
+        found = read_json(config_path, error=SimError, what="benchmark configuration")
         if found != json.loads(json.dumps(wanted)):
             raise SimError(
                 f"{str(folder)!r} holds results of another configuration ({found}); "

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from preshape.errors import QualityError
+from preshape.files import finite_number, read_json, shown
 from preshape.quality import epsilon, force_closure, min_friction
 from preshape.quality.contacts import FloatArray, check_coefficient, validate_contacts
 
@@ -38,13 +39,9 @@ def register(subparsers: Any) -> None:
 
 
 def read_contacts(path: Path) -> tuple[FloatArray, FloatArray]:
-    """Points (N, 3) and unit normals (N, 3) from a contacts file; QualityError if malformed."""
-    try:
-        data = json.loads(path.read_text())
-    except OSError as error:
-        raise QualityError(f"cannot read {path}: {error.strerror}") from error
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise QualityError(f"{path} is not JSON: {error}") from error
+    """Points (N, 3) and unit normals (N, 3) from a contacts file; QualityError if malformed
+    (including a file that is not a document :func:`preshape.files.read_json` reads)."""
+    data = read_json(path, error=QualityError, what="contacts file")
     contacts = data.get("contacts") if isinstance(data, dict) else None
     if not isinstance(contacts, list):
         raise QualityError(f'{path} must hold an object with a "contacts" list')
@@ -55,15 +52,13 @@ def read_contacts(path: Path) -> tuple[FloatArray, FloatArray]:
             raise QualityError(f'contact {index} in {path} must have "point" and "normal"')
         for key, into in (("point", points), ("normal", normals)):
             value = contact[key]
-            if (
-                not isinstance(value, list)
-                or len(value) != 3
-                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-            ):
+            items = value if isinstance(value, list) else []
+            numbers = [n for n in map(finite_number, items) if n is not None]
+            if len(items) != 3 or len(numbers) != 3:
                 raise QualityError(
-                    f"contact {index} {key} in {path} must be 3 numbers, got {value!r}"
+                    f"contact {index} {key} in {path} must be 3 numbers, got {shown(value)}"
                 )
-            into.append(value)
+            into.append(numbers)
     return validate_contacts(
         np.array(points, dtype=np.float64).reshape(-1, 3),
         np.array(normals, dtype=np.float64).reshape(-1, 3),

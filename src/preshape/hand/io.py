@@ -4,13 +4,13 @@ A file holds one table with the keys ``name``, ``description`` (optional), ``thu
 ``joints``, ``abduction`` and ``digits``; every length is in metres and every angle in
 radians (see ``builtin/paper.toml`` for a commented example). Every field is checked and a
 bad one raises :class:`~preshape.errors.HandError` naming it (``digits[1].links[0].length``)
-and what is accepted.
+and what is accepted; so does a file that is not a document :mod:`preshape.files` reads (UTF-8,
+at most 64 levels deep, integers within ±2⁶³, no NaN or infinity).
 """
 
 from __future__ import annotations
 
 import functools
-import json
 import math
 import tomllib
 from importlib import resources
@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from preshape.errors import HandError
+from preshape.files import finite_number, read_json, read_toml, shown
 from preshape.hand.kinematics import joints_from_free
 from preshape.hand.model import Abduction, Coupling, Digit, Hand, Joint, Link
 
@@ -43,15 +44,8 @@ def load_hand(name_or_path: str | Path) -> Hand:
             f"hand {text!r}: expected a built-in name ({', '.join(BUILTIN_HANDS)}) "
             "or a path ending in .toml or .json"
         )
-    try:
-        content = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise HandError(f"hand file {text!r} cannot be read: {error.strerror}") from error
-    try:
-        data = tomllib.loads(content) if path.suffix == ".toml" else json.loads(content)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as error:
-        raise HandError(f"hand file {text!r} is not valid {path.suffix[1:]}: {error}") from error
-    return hand_from_dict(data)
+    read = read_toml if path.suffix == ".toml" else read_json
+    return hand_from_dict(read(path, error=HandError, what="hand file"))
 
 
 # A built-in hand's file ships with the package and its Hand is read-only: read it once.
@@ -72,7 +66,7 @@ def hand_from_dict(data: object) -> Hand:
     thumb = _name(top["thumb"], "thumb")
     if thumb not in digit_names:
         raise HandError(
-            f"thumb: expected one of the digit names {list(digit_names)}, got {thumb!r}"
+            f"thumb: expected one of the digit names {list(digit_names)}, got {shown(thumb)}"
         )
     joints = _joints(top["joints"], n_links=len(digits[0].links))
     abduction = _abduction(top["abduction"], digit_names)
@@ -148,7 +142,9 @@ def _digits(value: object) -> tuple[Digit, ...]:
     names = [d.name for d in digits]
     for i, name in enumerate(names):
         if name in names[:i]:
-            raise HandError(f"digits[{i}].name: expected a name unique among digits, got {name!r}")
+            raise HandError(
+                f"digits[{i}].name: expected a name unique among digits, got {shown(name)}"
+            )
     counts = [len(d.links) for d in digits]
     for i, count in enumerate(counts):
         if count != counts[0]:
@@ -210,7 +206,9 @@ def _joints(value: object, *, n_links: int) -> tuple[Joint, ...]:
         _no_extra(table, where, ("name", "lower", "upper", "coupling"))
         name = _name(table["name"], f"{where}.name")
         if name != expected[i]:
-            raise HandError(f"{where}.name: expected {expected[i]!r} for joint {i}, got {name!r}")
+            raise HandError(
+                f"{where}.name: expected {expected[i]!r} for joint {i}, got {shown(name)}"
+            )
         tables.append(table)
     joints = []
     for i, table in enumerate(tables):
@@ -240,7 +238,8 @@ def _coupling(
     driver = _name(table["driver"], f"{where}.driver")
     if driver not in free:
         raise HandError(
-            f"{where}.driver: expected a free joint nearer the palm, one of {free}, got {driver!r}"
+            f"{where}.driver: expected a free joint nearer the palm, one of {free}, "
+            f"got {shown(driver)}"
         )
     return Coupling(
         driver=driver,
@@ -259,10 +258,13 @@ def _abduction(value: object, digit_names: tuple[str, ...]) -> Abduction:
     for name, sign in signs_table.items():
         if name not in digit_names:
             raise HandError(
-                f"abduction.digits: expected digit names from {list(digit_names)}, got {name!r}"
+                f"abduction.digits: expected digit names from {list(digit_names)}, "
+                f"got {shown(name)}"
             )
         if isinstance(sign, bool) or sign not in (1, -1):
-            raise HandError(f"abduction.digits.{name}: expected the sign 1 or -1, got {sign!r}")
+            raise HandError(
+                f"abduction.digits.{name}: expected the sign 1 or -1, got {shown(sign)}"
+            )
         signs.append((name, int(sign)))
     return Abduction(lower, upper, tuple(signs))
 
@@ -284,20 +286,20 @@ def _no_extra(table: dict[str, Any], where: str, accepted: tuple[str, ...]) -> N
 
 def _array(value: object, where: str) -> list[Any]:
     if not isinstance(value, list) or not value:
-        raise HandError(f"{where}: expected a non-empty array, got {value!r}")
+        raise HandError(f"{where}: expected a non-empty array, got {shown(value)}")
     return value
 
 
 def _string(value: object, where: str) -> str:
     if not isinstance(value, str):
-        raise HandError(f"{where}: expected a string, got {value!r}")
+        raise HandError(f"{where}: expected a string, got {shown(value)}")
     return value
 
 
 def _name(value: object, where: str) -> str:
     text = _string(value, where)
     if not text.strip():
-        raise HandError(f"{where}: expected a non-empty name, got {value!r}")
+        raise HandError(f"{where}: expected a non-empty name, got {shown(value)}")
     return text
 
 
@@ -305,22 +307,23 @@ def _number(
     value: object, where: str, low: float, high: float, unit: str, *, closed: bool = False
 ) -> float:
     """A finite number in ``(low, high]`` (``[low, high]`` when ``closed``)."""
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise HandError(f"{where}: expected a finite number, got {value!r}")
-    number = float(value)
+    number = finite_number(value)
+    if number is None:
+        raise HandError(f"{where}: expected a finite number, got {shown(value)}")
     inside = low <= number <= high if closed else low < number <= high
     if not inside:
         bracket = "[" if closed else "("
         suffix = f" {unit}" if unit else ""
         raise HandError(
-            f"{where}: expected a number in {bracket}{low:.6g}, {high:.6g}]{suffix}, got {value!r}"
+            f"{where}: expected a number in {bracket}{low:.6g}, {high:.6g}]{suffix}, "
+            f"got {shown(value)}"
         )
     return number
 
 
 def _point(value: object, where: str, *, unit: str = "m") -> tuple[float, float, float]:
     if not isinstance(value, list) or len(value) != 3:
-        raise HandError(f"{where}: expected 3 numbers [x, y, z], got {value!r}")
+        raise HandError(f"{where}: expected 3 numbers [x, y, z], got {shown(value)}")
     x, y, z = (
         _number(v, f"{where}[{i}]", -_MAX_LENGTH, _MAX_LENGTH, unit, closed=True)
         for i, v in enumerate(value)

@@ -25,15 +25,18 @@ import json
 import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from preshape.errors import PlanningError
-from preshape.hand import Hand, hand_to_dict
+from preshape.errors import HandError, PlanningError
+from preshape.files import finite_number, read_json, shown
+from preshape.hand import Hand, apply_coupling, hand_from_dict, hand_to_dict
 from preshape.planning.result import Grasp, JointState, Plan
 from preshape.planning.sets import FeatureLike
+from preshape.segmentation.models import Kind
+from preshape.sensing.scan import MAX_COORDINATE
 
 SCHEMA = "preshape.plan/1"
 ROLES = ("thumb", "finger1", "finger2")
@@ -202,42 +205,75 @@ def write_plan_data(path: str | Path, data: Mapping[str, Any]) -> None:
 
 def read_plan(path: str | Path) -> dict[str, Any]:
     """Read and validate a plan file; returns its content as a dict."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as error:
-        raise PlanningError(f"plan file {str(path)!r} cannot be read: {error.strerror}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise PlanningError(f"plan file {str(path)!r} is not valid JSON: {error}") from None
-    return validate_plan(data)
+    return validate_plan(read_json(path, error=PlanningError, what="plan file"))
 
 
 # ---- validation -------------------------------------------------------------------------
+
+#: How far (radians) a plan's joint value may lie outside its limit, or off its coupling:
+#: rounding in the planner's arithmetic, far below anything a hand can tell apart.
+JOINT_TOLERANCE = 1e-6
+#: How far (metres) below zero a digit's projected closure distance may be: the rounding of
+#: a digit placed on its feature (the thumb is), a few 1e-11 m in the planner's plans.
+DISTANCE_TOLERANCE = 1e-9
+#: How far from 1 the length of a unit normal in a plan file may be.
+UNIT_TOLERANCE = 1e-6
 
 Check = Callable[[Any, str], None]
 
 
 def _fail(path: str, expected: str, value: Any) -> PlanningError:
-    shown = repr(value)
-    if len(shown) > 60:
-        shown = shown[:57] + "..."
-    return PlanningError(f"plan file field {path}: expected {expected}, got {shown}")
+    text = shown(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return PlanningError(f"plan file field {path}: expected {expected}, got {text}")
 
 
 def _number_check(value: Any, path: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if finite_number(value) is None:
         raise _fail(path, "a finite number", value)
 
 
-def _optional_number(value: Any, path: str) -> None:
+def _at_least(low: float, expected: str) -> Check:
+    def check(value: Any, path: str) -> None:
+        number = finite_number(value)
+        if number is None or number < low:
+            raise _fail(path, expected, value)
+
+    return check
+
+
+_non_negative = _at_least(0.0, "a finite number >= 0")
+_distance = _at_least(-DISTANCE_TOLERANCE, f"a distance >= 0 m (to within {DISTANCE_TOLERANCE:g})")
+
+
+def _optional_non_negative(value: Any, path: str) -> None:
     if value is not None:
-        _number_check(value, path)
+        _non_negative(value, path)
 
 
 def _int_check(value: Any, path: str) -> None:
     if isinstance(value, bool) or not isinstance(value, int):
         raise _fail(path, "a whole number", value)
+
+
+def _coordinate(value: Any, path: str) -> None:
+    _number_check(value, path)
+    if abs(value) > MAX_COORDINATE:
+        raise _fail(path, f"a coordinate within ±{MAX_COORDINATE:g} m", value)
+
+
+def _unit(value: Any, path: str) -> None:
+    _vector(3)(value, path)
+    with np.errstate(over="ignore"):  # huge entries: not a unit vector either
+        length = float(np.linalg.norm(np.array(value, dtype=float)))
+    if not abs(length - 1.0) <= UNIT_TOLERANCE:
+        raise _fail(path, f"a unit vector (length 1 to within {UNIT_TOLERANCE:g})", value)
+
+
+def _count_check(value: Any, path: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise _fail(path, "a whole number >= 0", value)
 
 
 def _str_check(value: Any, path: str) -> None:
@@ -250,12 +286,12 @@ def _bool_check(value: Any, path: str) -> None:
         raise _fail(path, "true or false", value)
 
 
-def _vector(n: int | None) -> Check:
+def _vector(n: int | None, item: Check = _number_check) -> Check:
     def check(value: Any, path: str) -> None:
         if not isinstance(value, list) or (n is not None and len(value) != n):
             raise _fail(path, f"a list of {n} numbers" if n else "a list of numbers", value)
         for i, v in enumerate(value):
-            _number_check(v, f"{path}[{i}]")
+            item(v, f"{path}[{i}]")
 
     return check
 
@@ -267,8 +303,13 @@ def _matrix(value: Any, path: str) -> None:
         _vector(4)(row, f"{path}[{i}]")
     T = np.array(value, dtype=float)
     R = T[:3, :3]
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or not np.allclose(T[3], [0, 0, 0, 1]):
+    # Huge entries overflow to infinity here, which then fails the test, as it should.
+    with np.errstate(over="ignore", invalid="ignore"):
+        rigid = np.allclose(R @ R.T, np.eye(3), atol=1e-6) and np.allclose(T[3], [0, 0, 0, 1])
+    if not rigid:
         raise _fail(path, "a rigid transform (orthonormal rotation, last row 0 0 0 1)", value)
+    if np.linalg.det(R) < 0:
+        raise _fail(path, "a proper rotation (determinant +1), not a mirror", value)
 
 
 def _optional_matrix(value: Any, path: str) -> None:
@@ -284,10 +325,11 @@ def _record(fields: Mapping[str, Check], *, extra: bool = False) -> Check:
             if key not in value:
                 raise PlanningError(f"plan file field {path}.{key}: missing")
             field_check(value[key], f"{path}.{key}")
-        unknown = sorted(set(value) - set(fields))
+        unknown = sorted(str(key) for key in set(value) - set(fields))
         if unknown and not extra:
             raise PlanningError(
-                f"plan file field {path}: unknown keys {unknown}; accepted: {', '.join(fields)}"
+                f"plan file field {path}: unknown keys {shown(unknown)}; "
+                f"accepted: {', '.join(fields)}"
             )
 
     return check
@@ -329,15 +371,17 @@ def _choice(options: tuple[str, ...]) -> Check:
 
 
 def _pose_check(value: Any, path: str) -> None:
-    _record({"position": _vector(3), "quaternion_wxyz": _vector(4), "matrix": _matrix})(value, path)
+    fields = {"position": _vector(3, _coordinate), "quaternion_wxyz": _vector(4), "matrix": _matrix}
+    _record(fields)(value, path)
     T = np.array(value["matrix"], dtype=float)
     q = np.array(value["quaternion_wxyz"], dtype=float)
-    if abs(float(np.linalg.norm(q)) - 1.0) > 1e-6:
-        raise _fail(f"{path}.quaternion_wxyz", "a unit quaternion", value["quaternion_wxyz"])
-    R = Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
-    if not np.allclose(R, T[:3, :3], atol=1e-6) or not np.allclose(
-        T[:3, 3], value["position"], atol=1e-9
-    ):
+    position = np.array(value["position"], dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):  # huge entries: see _matrix
+        if abs(float(np.linalg.norm(q)) - 1.0) > 1e-6:
+            raise _fail(f"{path}.quaternion_wxyz", "a unit quaternion", value["quaternion_wxyz"])
+        R = Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
+        agree = np.allclose(R, T[:3, :3], atol=1e-6) and np.allclose(T[:3, 3], position, atol=1e-9)
+    if not agree:
         raise PlanningError(
             f"plan file field {path}: position and quaternion_wxyz disagree with matrix"
         )
@@ -352,6 +396,7 @@ _JOINT_STATE = _record(
     }
 )
 _ROLE_IDS = {role: _int_check for role in ROLES}
+_CLOSURE = _record({"projected": _distance, "actual": _non_negative})
 _GRASP = _record(
     {
         "strategy": _str_check,
@@ -359,7 +404,7 @@ _GRASP = _record(
         "trajectory": _choice(("proximal", "distal")),
         "digit_features": _record(_ROLE_IDS),
         "wrist_pose": _pose_check,
-        "aperture_plane_z": _number_check,
+        "aperture_plane_z": _coordinate,
         "joints": _record(
             {"preshape": _JOINT_STATE, "expanded": _JOINT_STATE, "grasp": _JOINT_STATE}
         ),
@@ -367,8 +412,8 @@ _GRASP = _record(
             _record(
                 {
                     "digit": _choice(ROLES),
-                    "point": _vector(3),
-                    "normal": _vector(3),
+                    "point": _vector(3, _coordinate),
+                    "normal": _unit,
                     "feature": _int_check,
                     "link": _int_check,
                 }
@@ -376,28 +421,27 @@ _GRASP = _record(
         ),
         "closure": _record(
             {
-                "projected": _number_check,
-                "actual": _number_check,
-                "digits": _record(
-                    {
-                        role: _record({"projected": _number_check, "actual": _number_check})
-                        for role in ROLES
-                    }
-                ),
+                "projected": _non_negative,
+                "actual": _non_negative,
+                "digits": _record({role: _CLOSURE for role in ROLES}),
             }
         ),
         "leeway": _record(
-            {"clearance": _number_check, "wrist_error": _vector(3), "travel": _number_check}
+            {
+                "clearance": _non_negative,
+                "wrist_error": _vector(3, _non_negative),
+                "travel": _non_negative,
+            }
         ),
         "quality": _record(
             {
-                "min_friction": _optional_number,
+                "min_friction": _optional_non_negative,
                 "force_closure": _bool_check,
-                "epsilon": _number_check,
-                "friction": _number_check,
+                "epsilon": _non_negative,
+                "friction": _non_negative,
             }
         ),
-        "task_deviation": _number_check,
+        "task_deviation": _non_negative,
         "trajectories": _map_of(_str_check),
         "score": _number_check,
     }
@@ -410,42 +454,161 @@ _PLAN = _record(
                 "kind": _str_check,
                 "source": _str_check,
                 "T_world_object": _optional_matrix,
-                "n_views": _int_check,
-                "n_points": _int_check,
+                "n_views": _count_check,
+                "n_points": _count_check,
             }
         ),
         "hand": _record({"name": _str_check}, extra=True),
         "task": _choice(("precision", "lateral", "manipulation", "hook")),
-        "wrist_error": _vector(3),
+        "wrist_error": _vector(3, _non_negative),
         "features": _list_of(
             _record(
                 {
                     "id": _int_check,
-                    "kind": _str_check,
+                    "kind": _choice(get_args(Kind)),
                     "params": _params,
-                    "area": _number_check,
-                    "centroid": _vector(3),
-                    "normal": _vector(3),
+                    "area": _non_negative,
+                    "centroid": _vector(3, _coordinate),
+                    "normal": _unit,
                 }
             )
         ),
-        "timings": _map_of(_number_check),
+        "timings": _map_of(_non_negative),
         "grasps": _list_of(_GRASP),
         "failures": _list_of(_record({**_ROLE_IDS, "reason": _str_check})),
     }
 )
 
 
-def validate_plan(data: Any) -> dict[str, Any]:
-    """Check ``data`` against the plan file schema; returns it, or raises
-    :class:`PlanningError` naming the first bad field (``grasps[0].wrist_pose.matrix``)."""
-    _PLAN(data, "plan")
-    from preshape.errors import HandError
-    from preshape.hand import hand_from_dict
+def _joint_state(hand: Hand, state: Mapping[str, Any], path: str) -> None:
+    """One ``joints`` entry against ``hand``: ``n_joints`` values per role inside the joint
+    limits, coupled joints on their couplings and the abduction inside its limits, each to
+    within :data:`JOINT_TOLERANCE`."""
+    of_hand = f"of hand {hand.name!r}, to within {JOINT_TOLERANCE:g}"
+    for role in ROLES:
+        values, where = state[role], f"{path}.{role}"
+        if len(values) != hand.n_joints:
+            raise _fail(
+                where,
+                f"{hand.n_joints} joint values {list(hand.joint_names)} (radians) for hand "
+                f"{hand.name!r}",
+                values,
+            )
+        for i, joint in enumerate(hand.joints):
+            if not joint.lower - JOINT_TOLERANCE <= values[i] <= joint.upper + JOINT_TOLERANCE:
+                raise _fail(
+                    f"{where}[{i}]",
+                    f"radians in [{joint.lower:.6g}, {joint.upper:.6g}], the {joint.name} "
+                    f"joint's limits {of_hand}",
+                    values[i],
+                )
+        coupled = apply_coupling(hand, values)
+        for i, joint in enumerate(hand.joints):
+            c = joint.coupling
+            if c is not None and abs(coupled[i] - values[i]) > JOINT_TOLERANCE:
+                raise _fail(
+                    f"{where}[{i}]",
+                    f"{coupled[i]:.6g} = {c.ratio:.6g} * {c.driver} + {c.offset:.6g} radians, "
+                    f"the {joint.name} joint's coupling {of_hand}",
+                    values[i],
+                )
+    low, high = hand.abduction.lower, hand.abduction.upper
+    if not low - JOINT_TOLERANCE <= state["abduction"] <= high + JOINT_TOLERANCE:
+        raise _fail(
+            f"{path}.abduction",
+            f"radians in [{low:.6g}, {high:.6g}], the abduction limits {of_hand}",
+            state["abduction"],
+        )
 
+
+def _feature_ids(features: list[dict[str, Any]]) -> set[int]:
+    """The ids of the plan's features, each given once."""
+    ids: set[int] = set()
+    for i, feature in enumerate(features):
+        if feature["id"] in ids:
+            raise _fail(f"plan.features[{i}].id", "an id no other feature has", feature["id"])
+        ids.add(feature["id"])
+    return ids
+
+
+def _known_feature(ids: set[int], value: int, path: str) -> None:
+    if value not in ids:
+        raise _fail(path, f"the id of one of plan.features, {shown(sorted(ids))}", value)
+
+
+# The parameters each kind of feature has (None: a number, else a list's length).
+_PARAMS: dict[str, dict[str, int | None]] = {
+    "plane": {"normal": 3, "offset": None, "point": 3},
+    "sphere": {"centre": 3, "radius": None},
+    "cylinder": {"point": 3, "axis": 3, "radius": None},
+    "quadric": {"coefficients": 10, "centre": 3, "scale": None},
+}
+
+
+def _against_hand_and_features(data: dict[str, Any], hand: Hand) -> None:
+    """What the schema alone cannot check: joints against ``hand``, contact links among its
+    links, and feature ids among the plan's features."""
+    ids = _feature_ids(data["features"])
+    for f, feature in enumerate(data["features"]):
+        for key, size in _PARAMS[feature["kind"]].items():
+            value = feature["params"].get(key)
+            if (
+                value is None
+                or (size is None) != (not isinstance(value, list))
+                or (size is not None and len(value) != size)
+            ):
+                expected = "a number" if size is None else f"a list of {size} numbers"
+                raise _fail(
+                    f"plan.features[{f}].params.{key}", f"{expected} for a {feature['kind']}", value
+                )
+    for g, grasp in enumerate(data["grasps"]):
+        where = f"plan.grasps[{g}]"
+        strategy = f"{grasp['preshape']}-{grasp['trajectory']}"
+        if grasp["strategy"].lower() != strategy:
+            raise _fail(
+                f"{where}.strategy",
+                f"{strategy!r} (its preshape and trajectory), any case",
+                grasp["strategy"],
+            )
+        touches = [(contact["digit"], contact["link"]) for contact in grasp["contacts"]]
+        for c, touch in enumerate(touches):
+            if touch in touches[:c]:
+                raise _fail(
+                    f"{where}.contacts[{c}]", "one contact per digit and link", grasp["contacts"][c]
+                )
+        for name, state in grasp["joints"].items():
+            _joint_state(hand, state, f"{where}.joints.{name}")
+        for role, feature in grasp["digit_features"].items():
+            _known_feature(ids, feature, f"{where}.digit_features.{role}")
+        for c, contact in enumerate(grasp["contacts"]):
+            _known_feature(ids, contact["feature"], f"{where}.contacts[{c}].feature")
+            if not 0 <= contact["link"] <= hand.n_joints:
+                raise _fail(
+                    f"{where}.contacts[{c}].link",
+                    f"a link of hand {hand.name!r}, 0 to {hand.n_joints - 1}, or "
+                    f"{hand.n_joints} for the fingertip",
+                    contact["link"],
+                )
+    for f, failure in enumerate(data["failures"]):
+        for role in ROLES:
+            _known_feature(ids, failure[role], f"plan.failures[{f}].{role}")
+
+
+def validate_plan(data: Any) -> dict[str, Any]:
+    """Check ``data`` against the plan file schema and its own hand; returns it, or raises
+    :class:`PlanningError` naming the first bad field (``plan.grasps[0].wrist_pose.matrix``).
+
+    Beyond the schema: quantities that cannot be negative (distances, errors, friction,
+    timings) are not; every joint list has the hand's joint count, inside its limits and on
+    its couplings, and the abduction inside its limits (to within :data:`JOINT_TOLERANCE`);
+    contacts name one of the hand's links; the feature ids of ``digit_features``,
+    ``contacts`` and ``failures`` are among ``features``.
+    """
+    _PLAN(data, "plan")
     try:
-        hand_from_dict(data["hand"])
+        hand = hand_from_dict(data["hand"])
     except HandError as error:
         raise PlanningError(f"plan file field plan.hand: {error}") from None
     checked: dict[str, Any] = data
+    _against_hand_and_features(checked, hand)
     return checked

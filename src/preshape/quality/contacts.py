@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from preshape.arrays import read_only
 from preshape.errors import QualityError
+from preshape.sensing.scan import MAX_COORDINATE
 
 FloatArray = NDArray[np.float64]
 
@@ -131,7 +132,8 @@ def validate_contacts(points: ArrayLike, normals: ArrayLike) -> tuple[FloatArray
     Raises
     ------
     QualityError
-        Unless points and normals are finite (N, 3) arrays of the same N >= 2 with no zero normal.
+        Unless points and normals are finite (N, 3) arrays of the same N >= 2 with no zero
+        normal, and every point lies within ±MAX_COORDINATE (1000 m) of the origin.
     """
     p = np.asarray(points, dtype=np.float64)
     n = np.asarray(normals, dtype=np.float64)
@@ -146,13 +148,22 @@ def validate_contacts(points: ArrayLike, normals: ArrayLike) -> tuple[FloatArray
         )
     if p.shape[0] < 2:
         raise QualityError(f"at least 2 contacts are needed, got {p.shape[0]}")
-    norms = np.linalg.norm(n, axis=1)
-    bad = np.flatnonzero(norms < MIN_NORMAL_LENGTH)
+    far = np.flatnonzero(np.abs(p).max(axis=1) > MAX_COORDINATE)
+    if far.size:
+        raise QualityError(
+            f"points must lie within ±{MAX_COORDINATE:g} m, got {p[far[0]].tolist()} at "
+            f"contact {int(far[0])}"
+        )
+    # A normal is a direction: scaled by its largest component first, so that one of 1e200
+    # does not overflow when squared.
+    scale = np.abs(n).max(axis=1)
+    bad = np.flatnonzero(scale < MIN_NORMAL_LENGTH)
     if bad.size:
         raise QualityError(
             f"normals must be non-zero vectors, got a zero normal at contact {int(bad[0])}"
         )
-    return p, n / norms[:, None]
+    scaled = n / scale[:, None]
+    return p, scaled / np.linalg.norm(scaled, axis=1)[:, None]
 
 
 def reference_and_length(

@@ -6,22 +6,25 @@ its bodies, each taken as convex (a union of convex pieces, as V-HACD writes the
 comes from the caller or a manifest, else from a density of 500 kg/m³.
 
 Manifest: ``manifest.json`` in the mesh's folder or its parent,
-``{"objects": [{"mesh": "dir/mesh.ply", "collision": "dir/collision.stl", "mass_kg": 0.5}, ...]}``
-with paths relative to the manifest; ``collision`` and ``mass_kg`` are optional.
+``{"objects": [{"name": "thing", "mesh": "dir/mesh.ply", "collision": "dir/collision.stl",
+"mass_kg": 0.5}, ...]}`` with paths relative to the manifest, which must lie inside its folder
+(after following symbolic links); ``name`` (a string; default: the mesh's folder, else its file
+name without suffix), ``collision`` and ``mass_kg`` (a positive number) are optional, null is
+the same as absent, and other keys are ignored. :func:`read_manifest` checks all of it for the
+simulator and the benchmark alike.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import trimesh
 from scipy.spatial import QhullError
 
 from preshape.errors import SensingError, SimError
+from preshape.files import finite_number, read_json, shown
 from preshape.hand.model import FloatArray
 from preshape.sensing.readers import load_mesh
 from preshape.sensing.scenes import scene_names, scene_object
@@ -102,6 +105,12 @@ def _convex_pieces(
     return kept
 
 
+def _kilograms(value: object) -> float | None:
+    """``value`` as a mass: a positive finite number, else None."""
+    number = finite_number(value)
+    return number if number is not None and number > 0.0 else None
+
+
 def make_object(
     mesh: trimesh.Trimesh,
     *,
@@ -116,8 +125,9 @@ def make_object(
     ``collision`` is in the same frame as ``mesh``; ``mass`` kg, else ``density`` kg/m³ times
     the pieces' volume.
     """
-    if mass is not None and not (np.isfinite(mass) and mass > 0.0):
-        raise SimError(f"object mass: expected a positive number of kilograms, got {mass!r}")
+    kilograms = None if mass is None else _kilograms(mass)
+    if mass is not None and kilograms is None:
+        raise SimError(f"object mass: expected a positive number of kilograms, got {shown(mass)}")
     if not np.all(np.isfinite(mesh.vertices)) or len(mesh.faces) == 0:
         raise SimError(f"object {name!r}: expected a triangle mesh with finite vertices")
     T = np.eye(4) if T_world_object is None else np.asarray(T_world_object, dtype=float)
@@ -125,37 +135,86 @@ def make_object(
         piece.copy().apply_transform(T) for piece in convex_pieces(mesh, collision=collision)
     )
     volume = float(sum(piece.volume for piece in pieces))
-    return SimObject(name, pieces, float(mass) if mass is not None else density * volume)
+    return SimObject(name, pieces, kilograms if kilograms is not None else density * volume)
 
 
-def read_manifest(folder: Path) -> list[dict[str, Any]] | None:
-    """The entries of ``folder``'s ``manifest.json`` (see the module docstring), each with a
-    ``mesh``; None when the folder has no manifest."""
+@dataclass(frozen=True)
+class ManifestEntry:
+    """One object of a manifest (see the module docstring): its ``name``, ``mesh`` and
+    ``collision`` mesh files (inside the manifest's folder) and ``mass`` (kg) when known."""
+
+    name: str
+    mesh: Path
+    collision: Path | None = None
+    mass: float | None = None
+
+
+_SHAPE = '{"objects": [{"mesh": PATH, "collision": PATH, "mass_kg": KG}, ...]}'
+
+
+def read_manifest(folder: Path) -> list[ManifestEntry] | None:
+    """The checked entries of ``folder``'s ``manifest.json`` (see the module docstring);
+    None when the folder has no manifest. A malformed one raises :class:`SimError` naming
+    the manifest, the entry and the field."""
     path = folder / "manifest.json"
     if not path.is_file():
         return None
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as error:
-        raise SimError(f"manifest {str(path)!r} cannot be read: {error}") from None
+    where = f"manifest {str(path)!r}"
+    data = read_json(path, error=SimError, what="manifest")
     entries = data.get("objects") if isinstance(data, dict) else None
-    shape = '{"objects": [{"mesh": PATH, "collision": PATH, "mass_kg": KG}, ...]}'
     if not isinstance(entries, list):
-        raise SimError(f"manifest {str(path)!r} must be {shape}")
-    bad = [i for i, e in enumerate(entries) if not (isinstance(e, dict) and "mesh" in e)]
-    if bad:
+        raise SimError(f"{where} must be {_SHAPE}")
+    return [_entry(entry, folder, where, index) for index, entry in enumerate(entries)]
+
+
+def _entry(value: object, folder: Path, where: str, index: int) -> ManifestEntry:
+    if not (isinstance(value, dict) and "mesh" in value):
+        raise SimError(f"{where} must be {_SHAPE}: objects[{index}] is {shown(value)}")
+    place = f"{where}: objects[{index}]"
+    mesh = _inside(folder, value["mesh"], f"{place}.mesh")
+    collision = value.get("collision")
+    mass = value.get("mass_kg")
+    kilograms = None if mass is None else _kilograms(mass)
+    if mass is not None and kilograms is None:
+        raise SimError(f"{place}.mass_kg: expected a positive number or null, got {shown(mass)}")
+    name = value.get("name")
+    if name is None:
+        spelled = Path(value["mesh"])
+        name = spelled.parent.name or spelled.stem
+    elif not isinstance(name, str) or not name.strip():
+        raise SimError(f"{place}.name: expected a non-empty string, got {shown(name)}")
+    return ManifestEntry(
+        name=name,
+        mesh=mesh,
+        collision=None if collision is None else _inside(folder, collision, f"{place}.collision"),
+        mass=kilograms,
+    )
+
+
+def _inside(folder: Path, value: object, where: str) -> Path:
+    """``folder / value`` for a path ``value`` that stays inside ``folder``."""
+    if not isinstance(value, str) or not value.strip() or "\0" in value:
+        raise SimError(f"{where}: expected a path relative to the manifest, got {shown(value)}")
+    path = folder / value
+    try:
+        root = folder.resolve()
+        inside = path.resolve().is_relative_to(root)
+    except (OSError, RuntimeError) as error:  # RuntimeError: a loop of symbolic links
+        raise SimError(f"{where}: {shown(value)} cannot be followed ({error})") from None
+    if not inside:
         raise SimError(
-            f"manifest {str(path)!r} must be {shape}: objects[{bad[0]}] is {entries[bad[0]]!r}"
+            f"{where}: expected a path inside the manifest's folder {str(root)!r}, "
+            f"got {shown(value)}"
         )
-    return entries
+    return path
 
 
-def _manifest_entry(path: Path) -> tuple[dict[str, Any], Path] | None:
+def _manifest_entry(path: Path) -> ManifestEntry | None:
     target = path.resolve()
     for folder in (path.parent, path.parent.parent):
         for entry in read_manifest(folder) or ():
-            if (folder / str(entry["mesh"])).resolve() == target:
-                return entry, folder
+            if entry.mesh.resolve() == target:
+                return entry
     return None
 
 
@@ -181,14 +240,13 @@ def load_object(
         )
     try:
         mesh = load_mesh(path)
-        found = _manifest_entry(path)
+        entry = _manifest_entry(path)
         collision = None
-        if found is not None:
-            entry, folder = found
-            if entry.get("collision"):
-                collision = load_mesh(folder / str(entry["collision"]))
-            if mass is None and entry.get("mass_kg") is not None:
-                mass = float(entry["mass_kg"])
+        if entry is not None:
+            if entry.collision is not None:
+                collision = load_mesh(entry.collision)
+            if mass is None:
+                mass = entry.mass
     except SensingError as error:
         raise SimError(f"object {str(source)!r}: {error}") from None
     return make_object(
