@@ -90,3 +90,16 @@ def test_progress_goes_to_stderr(demo: tuple[Path, str, str]) -> None:
     assert len(lines) == len(SCENES) * len(TASKS) + 2  # and the held-abduction control
     assert lines[0].startswith("demo: cuboid precision: ")
     assert lines[-1].startswith("demo: wrote ")
+
+
+def test_scenes_and_tasks_choose_what_is_planned(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["demo", "--out", str(tmp_path), "--scenes", "sphere", "--tasks", "lateral"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir() if p.is_dir()) == ["sphere-lateral"]
+    summary = (tmp_path / "summary.md").read_text()
+    assert "| sphere | LATERAL |" in summary
+    assert HELD not in summary  # the control goes with the small cuboid's MANIPULATION
+    assert len(capsys.readouterr().err.splitlines()) == 2
+    assert main(["demo", "--out", str(tmp_path), "--scenes", "small-cuboid"]) == 0
+    assert (tmp_path / "small-cuboid-manipulation-abduction-0" / "plan.json").is_file()

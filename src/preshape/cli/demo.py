@@ -202,6 +202,22 @@ def register(subparsers: Any) -> None:
         metavar="DIR",
         help=f"folder for the plans, figures and summary.md (default: ./{DEFAULT_OUT})",
     )
+    parser.add_argument(
+        "--scenes",
+        nargs="+",
+        choices=SCENES,
+        default=list(SCENES),
+        metavar="SCENE",
+        help=f"the scenes to plan (default: all of {', '.join(SCENES)})",
+    )
+    parser.add_argument(
+        "--tasks",
+        nargs="+",
+        choices=TASKS,
+        default=list(TASKS),
+        metavar="TASK",
+        help=f"the tasks to plan (default: all of {', '.join(TASKS)})",
+    )
     parser.set_defaults(func=run)
 
 
@@ -221,15 +237,19 @@ def run(args: argparse.Namespace) -> int:
     from preshape.planning import PlanOptions, plan, plan_to_dict, prepare
 
     out = Path(args.out)
+    scenes = [scene for scene in SCENES if scene in args.scenes]
+    tasks = [task for task in TASKS if task in args.tasks]
     jobs: list[tuple[str, str, str, PlanOptions | None]] = [
-        (scene, scene, task, None) for scene in SCENES for task in TASKS
+        (scene, scene, task, None) for scene in scenes for task in tasks
     ]
-    jobs.append((HELD, "small-cuboid", "manipulation", PlanOptions(fixed_abduction=0.0)))
+    # Figure 5's control goes with the scene and the task it controls.
+    if "small-cuboid" in scenes and "manipulation" in tasks:
+        jobs.append((HELD, "small-cuboid", "manipulation", PlanOptions(fixed_abduction=0.0)))
     rows: list[DemoRow] = []
     start = time.perf_counter()
     make_folder(out)
     # Each scene is scanned, segmented and fused once for its range figure and all its tasks.
-    prepared = {scene: prepare(scene) for scene in SCENES}
+    prepared = {scene: prepare(scene) for scene in scenes}
     for scene, ready in prepared.items():
         assert ready.scans is not None  # a scene is scanned
         range_figure(ready.scans, out / f"{scene}-range.png", title=scene)
