@@ -311,6 +311,7 @@ POINTS = np.random.default_rng(2).uniform(0.0, 0.05, (40, 3))
         ({"FIELDS": "x y x"}, False, "FIELDS names x more than once"),
         ({"SIZE": "2 2 2"}, True, "TYPE F SIZE 2"),
         ({"VIEWPOINT": "nan 0 0 1 0 0 0"}, False, "VIEWPOINT needs 7 finite numbers"),
+        ({"VIEWPOINT": "0 0 1 0 0 0 0"}, False, "a unit quaternion"),
         ({"POINTS": str(10**12), "WIDTH": str(10**12)}, True, "declares 1000000000000 points"),
     ],
 )

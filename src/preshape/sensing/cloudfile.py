@@ -319,10 +319,14 @@ def read_pcd(
             pose = tuple(float(v) for v in header["VIEWPOINT"])
         except ValueError:
             pose = ()
-        if len(pose) != 7 or not all(math.isfinite(v) for v in pose):
+        if (
+            len(pose) != 7
+            or not all(math.isfinite(v) for v in pose)
+            or not abs(math.hypot(*pose[3:]) - 1.0) <= 1e-3
+        ):
             raise SensingError(
-                f"{path}: PCD VIEWPOINT needs 7 finite numbers (tx ty tz qw qx qy qz), "
-                f"got {' '.join(header['VIEWPOINT'])}"
+                f"{path}: PCD VIEWPOINT needs 7 finite numbers (tx ty tz qw qx qy qz, a unit "
+                f"quaternion), got {' '.join(header['VIEWPOINT'])}"
             )
         if pose != _IDENTITY_VIEWPOINT:
             viewpoint = pose[:3]
