@@ -11,7 +11,7 @@
 2. How planning time depends on how many object points the collision checks see
    (``PlanOptions.voxel``): the cuboid, LATERAL.
 3. How the cost of sweeping the digits for first contacts grows with the number of wrist
-   poses swept at once (:func:`~preshape.planning.collision.first_contacts` on P poses, the
+   poses swept at once (:func:`~preshape.planning.first_contacts.first_contacts` on P poses, the
    P = 1 pose of the cuboid's best LATERAL grasp shifted within the wrist error box): the
    share of it that does not grow with P is what batching the sets would save.
 
@@ -34,8 +34,19 @@ import numpy as np  # noqa: E402
 
 import preshape  # noqa: E402
 from preshape.hand import load_hand, trajectory  # noqa: E402
-from preshape.planning import PlanOptions, Prepared, closure, collision, fitting, prepare  # noqa: E402
+from preshape.planning import (  # noqa: E402
+    PlanOptions,
+    Prepared,
+    clearance,
+    digit_planes,
+    first_contacts,
+    fitting,
+    prepare,
+    trajectories,
+)
 from preshape.planning import planner as planner_module  # noqa: E402
+from preshape.planning.obstacles import obstacles_from  # noqa: E402
+from preshape.quality import epsilon, min_friction  # noqa: E402
 from preshape.sensing.scenes import scan_scene, scene_names  # noqa: E402
 
 TASKS = ("precision", "lateral", "manipulation")
@@ -56,15 +67,15 @@ def _inner(fn: Callable[..., Any], name: str) -> CodeType:
 #: function that ``clearance_at`` makes, called for every opening tried.
 STEPS: tuple[tuple[str, int, CodeType], ...] = (
     ("fit the preshape", 0, fitting.fit_preshape.__code__),
-    ("try a trajectory", 0, closure.try_trajectory.__code__),
-    ("object points in the digits' planes", 1, collision.point_slabs.__code__),
-    ("clearance of the opened digits", 1, _inner(collision.clearance_at, "gaps")),
-    ("first contacts", 1, collision.first_contacts.__code__),
-    ("wrist error check", 1, collision.meets_object.__code__),
-    ("choose a trajectory", 0, closure.choose_trajectory.__code__),
-    ("contacts on the features' points", 0, collision.touching_point.__code__),
-    ("minimum friction", 0, planner_module.min_friction.__code__),
-    ("epsilon and force closure", 0, planner_module.epsilon.__code__),
+    ("try a trajectory", 0, trajectories.try_trajectory.__code__),
+    ("object points in the digits' planes", 1, digit_planes.point_slabs.__code__),
+    ("clearance of the opened digits", 1, _inner(clearance.clearance_at, "gaps")),
+    ("first contacts", 1, first_contacts.first_contacts.__code__),
+    ("wrist error check", 1, first_contacts.meets_object.__code__),
+    ("choose a trajectory", 0, trajectories.choose_trajectory.__code__),
+    ("contacts on the features' points", 0, clearance.touching_point.__code__),
+    ("minimum friction", 0, min_friction.__code__),
+    ("epsilon and force closure", 0, epsilon.__code__),
 )
 
 
@@ -125,7 +136,7 @@ def _sweep_inputs() -> tuple[Any, Any, Any, PlanOptions]:
     assert best is not None
     expanded = best.joints["expanded"]
     path = trajectory(HAND, best.strategy.trajectory, expanded.joints, abduction=expanded.abduction)
-    obstacles = collision.obstacles_from(
+    obstacles = obstacles_from(
         ready.features,
         extra_points=ready.obstacles,
         extra_normals=ready.obstacle_normals,
@@ -144,8 +155,8 @@ def bench_batching() -> None:
         poses[1:, :3, 3] += rng.uniform(-0.01, 0.01, size=(count - 1, 3))
 
         def sweep(p: np.ndarray = poses) -> object:
-            slabs = collision.point_slabs(HAND, path.abduction, p, obstacles)
-            return collision.first_contacts(
+            slabs = digit_planes.point_slabs(HAND, path.abduction, p, obstacles)
+            return first_contacts.first_contacts(
                 HAND,
                 path,
                 p,

@@ -8,7 +8,7 @@ import trimesh
 
 from preshape import Prepared, plan, prepare
 from preshape.planning import Grasp, GraspingSet
-from preshape.planning.planner import centre_offset
+from preshape.planning.ranking import centre_offset
 from preshape.sensing.striper import scan_mesh
 
 CENTRE_Z = 0.060  # the wall's spheres' common centre, on the bowl's axis

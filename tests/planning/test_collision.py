@@ -8,19 +8,11 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from preshape.hand import forward_kinematics, load_hand, trajectory
-from preshape.planning.closure import error_poses
-from preshape.planning.collision import (
-    GROUND,
-    NOTHING,
-    Obstacles,
-    _box_distance,
-    _in_box,
-    clearance_at,
-    first_contacts,
-    meets_object,
-    palm_gap,
-    point_slabs,
-)
+from preshape.planning.clearance import clearance_at, palm_gap
+from preshape.planning.digit_planes import point_slabs
+from preshape.planning.first_contacts import _box_distance, _in_box, first_contacts, meets_object
+from preshape.planning.obstacles import GROUND, NOTHING, Obstacles
+from preshape.planning.wrist_error import error_poses
 
 PAPER = load_hand("paper")
 LENGTH = 0.1  # the paper hand's digit: 45 + 30 + 25 mm

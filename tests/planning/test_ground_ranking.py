@@ -8,7 +8,7 @@ import pytest
 from preshape import plan
 from preshape.hand import forward_kinematics, load_hand
 from preshape.planning import Grasp
-from preshape.planning.planner import _ground_shortfall
+from preshape.planning.ranking import ground_shortfall
 from preshape.sensing.objects import composite, cuboid, cylinder
 from preshape.sensing.striper import scan_object
 
@@ -44,12 +44,12 @@ def test_a_post_on_a_low_box_is_grasped_above_the_reach_of_a_low_palm() -> None:
     # With the palm 10 mm low the tips still meet the post above the box's top, at 20 mm:
     # the post is grasped high enough, not at the middle of its side (35 mm).
     assert best.aperture_plane_z >= 0.02 + 0.008 + 0.01
-    assert _ground_shortfall(best, load_hand("paper"), 0.01, 0.0) == 0.0
+    assert ground_shortfall(best, load_hand("paper"), 0.01, 0.0) == 0.0
     # Without a vertical wrist error the box's sides win by score; their digits pass within
     # 10 mm of the table, which a grasp under a vertical error ranks last.
     flat = plan(scans, task="lateral", wrist_error=(0.01, 0.01, 0.0)).best
     assert flat is not None
     assert max(c.point[2] for c in flat.contacts) < 0.02
-    shortfall = _ground_shortfall(flat, load_hand("paper"), 0.01, 0.0)
+    shortfall = ground_shortfall(flat, load_hand("paper"), 0.01, 0.0)
     assert shortfall == pytest.approx(0.01 - _lowest(flat), abs=1e-3)
     assert shortfall > 0.0

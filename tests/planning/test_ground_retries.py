@@ -13,10 +13,12 @@ import pytest
 
 from preshape.hand import Preshape, TrajectoryKind, forward_kinematics, load_hand
 from preshape.planning import Grasp, GraspingSet, PlanOptions, plan_features
-from preshape.planning.collision import obstacles_from
-from preshape.planning.fitting import lowest_plane
-from preshape.planning.planner import _Context, _Ground, _nearer, _plan_at, _Unplanned
+from preshape.planning.context import PlanContext
+from preshape.planning.heights import lowest_plane
+from preshape.planning.obstacles import obstacles_from
+from preshape.planning.one_set import plan_set
 from preshape.planning.preshapes import preshape_table
+from preshape.planning.retries import GroundMiss, RetriesFailed, nearer
 from preshape.planning.sets import PreparedFeature
 from preshape.sensing.objects import cuboid
 
@@ -49,18 +51,18 @@ def test_a_trajectory_whose_expanded_preshape_is_too_low_gives_way_to_the_other(
     table = preshape_table(PAPER, Preshape.MANIPULATION, grid=101)
     by_id = {f.id: PreparedFeature(f) for f in features}
     error = (0.01, 0.01, 0.01)
-    context = _Context(by_id, PAPER, Preshape.MANIPULATION, table, scene, error, options)
-    step4 = _plan_at(gset, context).result
+    context = PlanContext(by_id, table, scene, error, options)
+    step4 = plan_set(gset, context).result
     assert isinstance(step4, Grasp)
     h = step4.aperture_plane_z
     within = (h - 5e-4, h + 5e-4)
-    first = _plan_at(gset, context, within=within).result
+    first = plan_set(gset, context, within=within).result
     assert isinstance(first, Grasp)
     assert first.strategy.trajectory is TrajectoryKind.DISTAL
     alone = {}
     for kind in TrajectoryKind:
-        fixed = context._replace(options=PlanOptions(trajectory=kind.value))
-        grasp = _plan_at(gset, fixed, within=within).result
+        fixed = replace(context, options=PlanOptions(trajectory=kind.value))
+        grasp = plan_set(gset, fixed, within=within).result
         assert isinstance(grasp, Grasp)
         alone[kind] = grasp
     distal, proximal = (
@@ -71,7 +73,7 @@ def test_a_trajectory_whose_expanded_preshape_is_too_low_gives_way_to_the_other(
     assert proximal > distal + 1e-3
     # Between the two: PROXIMAL is chosen, and DISTAL's record says why not.
     between = 0.5 * (distal + proximal)
-    planned = _plan_at(gset, context, within=within, ground=between)
+    planned = plan_set(gset, context, within=within, ground=between)
     assert isinstance(planned.result, Grasp)
     assert planned.result.strategy.trajectory is TrajectoryKind.PROXIMAL
     assert _lowest(planned.result) == pytest.approx(proximal, abs=1e-6)
@@ -84,12 +86,12 @@ def test_a_trajectory_whose_expanded_preshape_is_too_low_gives_way_to_the_other(
     assert planned.ground_gap == pytest.approx(distal, abs=2e-4)
     # Above both: no grasp, and the higher of the two is the one reported.
     above = proximal + 1e-3
-    failed = _plan_at(gset, context, within=within, ground=above)
+    failed = plan_set(gset, context, within=within, ground=above)
     assert isinstance(failed.result, str)
     assert failed.result.count("its expanded preshape clears the ground by") == 2
     assert failed.ground_gap == pytest.approx(proximal, abs=2e-4)
     # Below both: the paper's choice, the shorter closure.
-    below = _plan_at(gset, context, within=within, ground=distal - 1e-3).result
+    below = plan_set(gset, context, within=within, ground=distal - 1e-3).result
     assert isinstance(below, Grasp)
     assert below.strategy.trajectory is TrajectoryKind.DISTAL
 
@@ -126,7 +128,7 @@ def test_a_low_box_that_only_the_ground_rule_rejects_says_how_near_it_came(
     scene = obstacles_from(features, voxel=options.voxel, ground_z=0.0, adopt=options.adopt)
     table = preshape_table(PAPER, Preshape.PRECISION, grid=101)
     by_id = {f.id: PreparedFeature(f) for f in features}
-    context = _Context(by_id, PAPER, Preshape.PRECISION, table, scene, error, options)
+    context = PlanContext(by_id, table, scene, error, options)
     for failure in noted:
         gap, plane, needed = _noted(failure.reason)
         assert needed == pytest.approx(need, abs=1e-6)
@@ -139,8 +141,8 @@ def test_a_low_box_that_only_the_ground_rule_rejects_says_how_near_it_came(
         within = (plane - 1e-4, plane + 1e-4)
         heights = []
         for kind in TrajectoryKind:
-            fixed = context._replace(options=replace(options, trajectory=kind.value))
-            grasp = _plan_at(failure.grasping_set, fixed, within=within).result
+            fixed = replace(context, options=replace(options, trajectory=kind.value))
+            grasp = plan_set(failure.grasping_set, fixed, within=within).result
             if isinstance(grasp, Grasp):
                 heights.append(_lowest(grasp))
         assert max(heights) == pytest.approx(gap, abs=2e-4)
@@ -149,14 +151,14 @@ def test_a_low_box_that_only_the_ground_rule_rejects_says_how_near_it_came(
 def test_the_nearest_retry_to_clearing_the_ground_is_the_one_kept() -> None:
     # Per set, across passes of retries: the larger gap wins, a grasp or a retry with no
     # ground failure keeps what was found before, and a first gap is taken as it is.
-    low, high = _Ground(0.004, 0.015), _Ground(0.009, 0.018)
-    kept = _nearer(
+    low, high = GroundMiss(0.004, 0.015), GroundMiss(0.009, 0.018)
+    kept = nearer(
         [low, high, None, low],
         [
-            _Unplanned("a", high),
-            _Unplanned("b", low),
-            _Unplanned("c", low),
-            _Unplanned("d", None),
+            RetriesFailed("a", high),
+            RetriesFailed("b", low),
+            RetriesFailed("c", low),
+            RetriesFailed("d", None),
         ],
     )
     assert kept == [high, high, low, low]

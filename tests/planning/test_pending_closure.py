@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 
 from preshape.hand import TrajectoryKind
-from preshape.planning.closure import TrajectoryOutcome, choose_trajectory
+from preshape.planning.trajectories import TrajectoryOutcome, choose_trajectory
 
 
 def _accepted(kind: TrajectoryKind, actual: np.ndarray) -> TrajectoryOutcome:

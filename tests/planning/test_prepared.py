@@ -12,8 +12,9 @@ from hypothesis import strategies as st
 
 from preshape.hand import Preshape, load_hand
 from preshape.planning import PlanOptions, candidate_sets
-from preshape.planning.collision import obstacles_from
-from preshape.planning.fitting import choose_height, fit_preshape, height_range
+from preshape.planning.fitting import fit_preshape
+from preshape.planning.heights import choose_height, height_range
+from preshape.planning.obstacles import obstacles_from
 from preshape.planning.preshapes import preshape_table
 from preshape.planning.sets import (
     AZIMUTH_BINS,
@@ -107,7 +108,7 @@ def test_sets_heights_and_fits_are_the_same_for_prepared_features(
             [prepared(f) for f in members], 0, low, high, options=OPTIONS
         )
         fits = [
-            fit_preshape(gset, by_id, PAPER, table, scene, options=OPTIONS)
+            fit_preshape(gset, by_id, table, scene, options=OPTIONS)
             for by_id in (raw_by_id, ready_by_id)
         ]
         assert fits[0].feasible == fits[1].feasible

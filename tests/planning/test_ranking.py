@@ -14,10 +14,11 @@ from preshape import Prepared, plan, prepare
 from preshape.errors import OutOfReachError, TooLowError
 from preshape.hand import Preshape, load_hand
 from preshape.planning import GraspingSet, Plan, PlanOptions, plan_features
-from preshape.planning.collision import obstacles_from
-from preshape.planning.fitting import fit_preshape, lowest_plane, support_height
-from preshape.planning.planner import centre_offset
+from preshape.planning.fitting import fit_preshape
+from preshape.planning.heights import lowest_plane, support_height
+from preshape.planning.obstacles import obstacles_from
 from preshape.planning.preshapes import preshape_table
+from preshape.planning.ranking import centre_offset
 from preshape.planning.sets import PreparedFeature
 from preshape.sensing.objects import ProceduralObject, composite, cuboid, cylinder
 
@@ -192,7 +193,7 @@ def test_the_tips_band_beside_the_features_is_the_wrists_horizontal_error_wide(
 
     def height(sweep: float) -> float:
         fit = fit_preshape(
-            gset, by_id, load_hand("paper"), table, scene, options=OPTIONS, lift=0.01, sweep=sweep
+            gset, by_id, table, scene, options=OPTIONS, wrist_error=(sweep, sweep, 0.01)
         )
         assert fit
         return fit.height

@@ -13,10 +13,11 @@ from preshape import plan
 from preshape.errors import PlanningError
 from preshape.hand import Preshape, load_hand
 from preshape.planning import GraspingSet, PlanOptions, plan_features
-from preshape.planning.collision import obstacles_from
-from preshape.planning.fitting import choose_height, fit_preshape, height_range
-from preshape.planning.planner import nearest_first, opposed_heights
+from preshape.planning.fitting import fit_preshape
+from preshape.planning.heights import choose_height, height_range
+from preshape.planning.obstacles import obstacles_from
 from preshape.planning.preshapes import preshape_table
+from preshape.planning.retries import nearest_first, opposed_heights
 from preshape.planning.sets import PreparedFeature
 from preshape.sensing.objects import composite, cuboid, sphere, wedge
 from preshape.sensing.striper import scan_object
@@ -150,7 +151,7 @@ def test_a_thumb_contact_fraction_puts_the_thumb_that_far_along_its_cut(
     table = preshape_table(PAPER, Preshape.PRECISION, grid=101)
     gset = GraspingSet(minus_x.id, plus_x.id, plus_x.id)
     fit = fit_preshape(
-        gset, by_id, PAPER, table, scene, options=options, within=(0.015, 0.016), thumb_at=thumb_at
+        gset, by_id, table, scene, options=options, within=(0.015, 0.016), thumb_at=thumb_at
     )
     assert fit
     assert fit.contacts is not None
@@ -167,7 +168,7 @@ def test_a_thumb_contact_fraction_outside_0_to_1_is_refused(exact: Exact, bad: f
     table = preshape_table(PAPER, Preshape.PRECISION, grid=101)
     gset = GraspingSet(features[0].id, features[-1].id, features[-1].id)
     with pytest.raises(PlanningError, match="thumb_at"):
-        fit_preshape(gset, by_id, PAPER, table, scene, options=options, thumb_at=bad)
+        fit_preshape(gset, by_id, table, scene, options=options, thumb_at=bad)
 
 
 def test_a_wedge_is_grasped_with_the_thumb_off_step_5s_contacts(exact: Exact) -> None:

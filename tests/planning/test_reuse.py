@@ -7,9 +7,9 @@ import pytest
 from preshape.hand import Preshape, digit_frames, hand_from_dict, hand_to_dict, load_hand
 from preshape.hand.io import _builtin
 from preshape.hand.kinematics import _frames_at
-from preshape.planning import plan_features
+from preshape.planning import hand_span, plan_features
+from preshape.planning.inputs import read_hand
 from preshape.planning.planfile import plan_to_dict
-from preshape.planning.planner import _hand, hand_span
 from preshape.planning.preshapes import _table, preshape_table
 from preshape.segmentation import segment
 from preshape.sensing.objects import cuboid
@@ -19,9 +19,9 @@ PAPER = load_hand("paper")
 
 
 def test_a_built_in_hand_is_read_once_and_equals_a_fresh_one() -> None:
-    assert _hand("paper") is _hand("paper")
-    assert _hand("paper") == load_hand("paper")
-    assert _hand(PAPER) is PAPER
+    assert read_hand("paper") is read_hand("paper")
+    assert read_hand("paper") == load_hand("paper")
+    assert read_hand(PAPER) is PAPER
 
 
 def test_digit_frames_of_one_abduction_are_the_batched_ones_and_read_only() -> None:

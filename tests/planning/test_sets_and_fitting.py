@@ -13,8 +13,9 @@ from hypothesis import strategies as st
 from preshape.errors import PlanningError
 from preshape.hand import Preshape, forward_kinematics, load_hand, solve_preshape, task_deviation
 from preshape.planning import GraspingSet, PlanOptions, candidate_sets
-from preshape.planning.collision import obstacles_from
-from preshape.planning.fitting import choose_height, fit_preshape, support_height
+from preshape.planning.fitting import fit_preshape
+from preshape.planning.heights import choose_height, support_height
+from preshape.planning.obstacles import obstacles_from
 from preshape.planning.preshapes import preshape_table, radial_offset
 from preshape.sensing.objects import composite, cuboid, cylinder, sphere
 from preshape.sensing.scenes import scene_object
@@ -156,7 +157,6 @@ def test_fitting_parallel_faces_puts_the_tips_on_them(exact: Exact) -> None:
     fit = fit_preshape(
         GraspingSet(minus_x, plus_x, plus_x),
         {f.id: f for f in features},
-        PAPER,
         table,
         obstacles_from(features, voxel=OPTIONS.voxel),
         options=OPTIONS,
@@ -185,7 +185,6 @@ def test_without_abduction_the_fingers_miss_a_narrow_face(exact: Exact) -> None:
     fit = fit_preshape(
         GraspingSet(minus_x, plus_x, plus_x),
         {f.id: f for f in features},
-        PAPER,
         preshape_table(PAPER, Preshape.MANIPULATION),
         obstacles_from(features, voxel=held.voxel),
         options=held,

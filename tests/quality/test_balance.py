@@ -19,7 +19,7 @@ from preshape.quality.contacts import (
     reference_and_length,
     validate_contacts,
 )
-from preshape.quality.friction import _flat_forces_bound, _plane_forces
+from preshape.quality.spatial import flat_forces_bound, plane_forces
 
 
 def _wrenches(points: np.ndarray, normals: np.ndarray, *, planar: bool) -> ContactWrenches:
@@ -88,7 +88,7 @@ def test_pushes_rising_out_of_the_plane_need_the_steepest_tangent() -> None:
         [-np.cos(rise) * np.cos(angles), -np.cos(rise) * np.sin(angles), np.sin(rise)]
     )
     wrenches = _wrenches(points, -inward, planar=False)
-    bound, forces = _plane_forces(points, wrenches, start=0.0, tol=1e-9)
+    bound, forces = plane_forces(points, wrenches, start=0.0, tol=1e-9)
     assert bound == pytest.approx(np.tan(np.deg2rad(25.0)), rel=1e-12)
     assert forces is not None
     result = min_friction(points, -inward, planar=False)
@@ -106,8 +106,8 @@ def test_plane_bound_is_a_certified_lower_bound_on_random_grasps(
     for seed in range(60):
         points, normals = grasps.random_grasp(7_000 + seed, 3)
         wrenches = _wrenches(points, normals, planar=False)
-        start = _flat_forces_bound(points, wrenches.inward)
-        bound, forces = _plane_forces(points, wrenches, start=start, tol=tol)
+        start = flat_forces_bound(points, wrenches.inward)
+        bound, forces = plane_forces(points, wrenches, start=start, tol=tol)
         fine = min_friction(points, normals, planar=False, external_wrench=np.zeros(6), tol=1e-9)
         assert bound >= start
         assert bound <= fine.mu + 1e-7 * max(1.0, fine.mu)

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from preshape.quality import min_friction
 from preshape.quality.contacts import contact_wrenches, reference_and_length, validate_contacts
-from preshape.quality.friction import _flat_forces_bound, _relaxed_lower_bound
+from preshape.quality.spatial import flat_forces_bound, relaxed_lower_bound
 
 
 def _spatial_wrenches(points: np.ndarray, normals: np.ndarray):  # type: ignore[no-untyped-def]
@@ -24,7 +24,7 @@ def _spatial_wrenches(points: np.ndarray, normals: np.ndarray):  # type: ignore[
 @pytest.mark.parametrize("degrees", [0.0, 20.0, 50.0])
 def test_bound_of_a_tilted_pair_is_tan_theta(grasps: SimpleNamespace, degrees: float) -> None:
     points, normals = grasps.tilted_pair(np.deg2rad(degrees))
-    assert _flat_forces_bound(points, -normals) == pytest.approx(np.tan(np.deg2rad(degrees)))
+    assert flat_forces_bound(points, -normals) == pytest.approx(np.tan(np.deg2rad(degrees)))
 
 
 def test_bound_of_three_contacts_is_the_steepest_push_out_of_their_plane() -> None:
@@ -35,26 +35,26 @@ def test_bound_of_three_contacts_is_the_steepest_push_out_of_their_plane() -> No
     inward = np.column_stack(
         [-np.cos(rise) * np.cos(angles), -np.cos(rise) * np.sin(angles), np.sin(rise)]
     )
-    assert _flat_forces_bound(points, inward) == pytest.approx(np.tan(np.deg2rad(25.0)))
+    assert flat_forces_bound(points, inward) == pytest.approx(np.tan(np.deg2rad(25.0)))
     # Moved and turned, the plane moves with the points.
     turn = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    moved = _flat_forces_bound(points @ turn.T + 0.3, inward @ turn.T)
+    moved = flat_forces_bound(points @ turn.T + 0.3, inward @ turn.T)
     assert moved == pytest.approx(np.tan(np.deg2rad(25.0)))
 
 
 def test_bound_is_zero_where_no_flat_is_fixed(grasps: SimpleNamespace) -> None:
     points = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.03, 0.0, 0.0]])
     inward = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.6, 0.8, 0.0]])
-    assert _flat_forces_bound(points, inward) == 0.0
+    assert flat_forces_bound(points, inward) == 0.0
     four, normals = grasps.random_grasp(4, 4)
-    assert _flat_forces_bound(four, -normals / np.linalg.norm(normals, axis=1)[:, None]) == 0.0
+    assert flat_forces_bound(four, -normals / np.linalg.norm(normals, axis=1)[:, None]) == 0.0
 
 
 def test_pair_pushing_one_way_along_its_line_is_infeasible() -> None:
     points = np.array([[-0.03, 0.0, 0.0], [0.03, 0.0, 0.0]])
     normals = np.array([[-0.9, 0.3, 0.1], [-0.8, -0.2, 0.4]])  # both push towards +x
     unit = normals / np.linalg.norm(normals, axis=1)[:, None]
-    assert _flat_forces_bound(points, -unit) == np.inf
+    assert flat_forces_bound(points, -unit) == np.inf
     result = min_friction(points, normals, planar=False)
     assert not result
     assert result.mu == np.inf
@@ -66,7 +66,7 @@ def test_bound_is_below_the_minimum(grasps: SimpleNamespace, seed: int, count: i
     points, normals = grasps.random_grasp(seed, count)
     result = min_friction(points, normals, planar=False, external_wrench=np.zeros(6))
     unit = normals / np.linalg.norm(normals, axis=1)[:, None]
-    assert _flat_forces_bound(points, -unit) <= result.mu + 1e-9
+    assert flat_forces_bound(points, -unit) <= result.mu + 1e-9
 
 
 def test_duals_of_the_last_twist_program_are_balanced_forces() -> None:
@@ -77,7 +77,7 @@ def test_duals_of_the_last_twist_program_are_balanced_forces() -> None:
     radial = np.column_stack([np.cos(angles), np.sin(angles), np.zeros(3)])
     points, normals = 0.04 * radial, radial + rng.normal(scale=0.3, size=(3, 3))
     wrenches = _spatial_wrenches(points, normals)
-    lower, forces = _relaxed_lower_bound(wrenches, start=0.0, tol=1e-6)
+    lower, forces = relaxed_lower_bound(wrenches, start=0.0, tol=1e-6)
     assert forces is not None
     normal, tangential = forces
     balance = wrenches.normal.T @ normal + np.einsum("nk,nkd->d", tangential, wrenches.tangent)

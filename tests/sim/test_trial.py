@@ -16,8 +16,8 @@ from preshape.errors import SimError
 from preshape.planning import plan_to_dict, write_plan
 from preshape.sensing.scenes import scene_object
 from preshape.sim import (
-    Protocol,
     Simulation,
+    TrialProtocol,
     closed_grasp,
     grasp_from_plan,
     load_object,
@@ -62,6 +62,19 @@ def test_a_known_good_cuboid_grasp_holds(
     assert result.gravity == (True,) * 6
 
 
+def test_a_shorter_lift_holds_the_grasp_that_the_default_lift_holds(
+    cuboid_plan: dict[str, Any], cuboid_sim: Simulation
+) -> None:
+    # The rise a held grasp needs is a share of the protocol's own lift: the default's 8 cm of
+    # its 10 cm, 4 cm of a 5 cm lift (an absolute 8 cm would call this grasp dropped).
+    assert TrialProtocol().min_rise == pytest.approx(0.08)
+    _, grasp = grasp_from_plan(cuboid_plan)
+    assert run_trial(cuboid_sim, grasp)
+    short = run_trial(cuboid_sim, grasp, protocol=TrialProtocol(lift_height=0.05))
+    assert short.held, short.reason
+    assert 0.04 <= short.rise < 0.08
+
+
 def test_the_squeeze_is_balanced_and_the_digits_barely_sink_in(
     cuboid_plan: dict[str, Any], cuboid_sim: Simulation
 ) -> None:
@@ -103,7 +116,7 @@ def test_a_heavy_object_held_off_its_centre_of_mass_needs_a_squeeze_that_follows
     sim = make_simulation(hand, obj)
     held = run_trial(sim, grasp)
     assert held, held.reason
-    weak = run_trial(sim, grasp, protocol=Protocol(squeeze_per_weight=0.0))
+    weak = run_trial(sim, grasp, protocol=TrialProtocol(squeeze_per_weight=0.0))
     assert not weak
     assert weak.reason.startswith(("dropped", "slipped"))
     assert weak.rotation > held.rotation + math.radians(15.0)
@@ -111,7 +124,7 @@ def test_a_heavy_object_held_off_its_centre_of_mass_needs_a_squeeze_that_follows
 
 def test_an_open_hand_drops_the_object(cuboid_plan: dict[str, Any], cuboid_sim: Simulation) -> None:
     _, grasp = grasp_from_plan(cuboid_plan)
-    never_closes = Protocol(close_speed=0.0, close_time=0.1)
+    never_closes = TrialProtocol(close_speed=0.0, close_time=0.1)
     result = run_trial(cuboid_sim, grasp, protocol=never_closes, gravity=True)
     assert not result
     assert result.digits == ()
@@ -145,7 +158,7 @@ def test_tips_a_little_low_slide_along_the_table_and_a_palm_too_low_stalls_them_
     squeeze = 1.0 + 0.2 * cuboid_sim.object.mass * 9.81
     for digit, scale in (("thumb", 2.0), ("finger1", 1.0), ("finger2", 1.0)):
         assert 0.0 < data.actuator(f"{digit}_proximal").force[0] <= scale * squeeze
-    assert data.time < Protocol().close_time
+    assert data.time < TrialProtocol().close_time
     result = run_trial(cuboid_sim, jammed)
     assert not result
     assert result.digits == ()

@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         write_report,
     )
     from preshape.bench.report import percent
-    from preshape.planning.planner import parse_task
+    from preshape.planning.inputs import parse_task
 
     if args.trials < 0:
         raise SimError(f"--trials: expected a count >= 0, got {args.trials}")

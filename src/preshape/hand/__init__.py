@@ -2,8 +2,9 @@
 
 ``load_hand`` reads a built-in hand (:data:`BUILTIN_HANDS`) or a TOML / JSON description;
 ``forward_kinematics`` maps many joint configurations to joint and tip positions in the palm
-frame; ``solve_preshape`` fits a task preshape to an aperture; ``trajectory`` gives a digit
-trajectory from a start configuration; :data:`STRATEGIES` lists the seven grasp strategies.
+frame; :data:`PRESHAPE_RULES` states each task preshape's rule and ``solve_preshape`` fits
+it to an aperture; ``trajectory`` gives a digit trajectory from a start configuration;
+:data:`STRATEGIES` lists the seven grasp strategies.
 """
 
 from preshape.hand.io import BUILTIN_HANDS, hand_from_dict, hand_to_dict, load_hand
@@ -21,13 +22,14 @@ from preshape.hand.kinematics import (
     radial_offsets,
 )
 from preshape.hand.model import Abduction, Coupling, Digit, Hand, Joint, Link
-from preshape.hand.preshape import (
-    ApertureRange,
+from preshape.hand.preshape import ApertureRange, PreshapeSolution, aperture_range, solve_preshape
+from preshape.hand.rules import (
+    MIN_LAST_LINK_ANGLE,
+    PRESHAPE_RULES,
     Preshape,
-    PreshapeSolution,
-    aperture_range,
+    PreshapeRule,
     last_link_angle,
-    solve_preshape,
+    preshape_feasible,
     task_deviation,
 )
 from preshape.hand.trajectory import (
@@ -41,6 +43,8 @@ from preshape.hand.trajectory import (
 
 __all__ = [
     "BUILTIN_HANDS",
+    "MIN_LAST_LINK_ANGLE",
+    "PRESHAPE_RULES",
     "STRATEGIES",
     "Abduction",
     "ApertureRange",
@@ -51,6 +55,7 @@ __all__ = [
     "Joint",
     "Link",
     "Preshape",
+    "PreshapeRule",
     "PreshapeSolution",
     "Strategy",
     "Trajectory",
@@ -70,6 +75,7 @@ __all__ = [
     "palm_to_world",
     "parse_strategy",
     "point_radii",
+    "preshape_feasible",
     "radial_offsets",
     "solve_preshape",
     "task_deviation",

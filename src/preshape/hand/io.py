@@ -23,6 +23,7 @@ from preshape.errors import HandError
 from preshape.files import finite_number, read_json, read_toml, shown
 from preshape.hand.kinematics import joints_from_free
 from preshape.hand.model import Abduction, Coupling, Digit, Hand, Joint, Link
+from preshape.hand.rules import MIN_LAST_LINK_ANGLE, preshape_feasible
 
 #: Names of the hands shipped with the package (files ``builtin/<name>.toml``).
 BUILTIN_HANDS: tuple[str, ...] = ("paper", "barrett", "robotiq3f")
@@ -76,16 +77,15 @@ def hand_from_dict(data: object) -> Hand:
 
 
 def _check_reachable(hand: Hand) -> None:
-    """Some configuration must keep the coupled joints in their limits and θ_last ≥ π/2."""
+    """Some configuration on a grid over the free joints must be one a preshape may take."""
     axes = [np.linspace(hand.lower[i], hand.upper[i], 33) for i in hand.free_joints]
     mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
-    q = joints_from_free(hand, mesh)
-    inside = np.all((q >= hand.lower - 1e-12) & (q <= hand.upper + 1e-12), axis=-1)
-    if not np.any(inside & (np.sum(q, axis=-1) >= 0.5 * math.pi - 1e-12)):
+    if not np.any(preshape_feasible(hand, joints_from_free(hand, mesh), tol=1e-12)):
         raise HandError(
-            "joints: expected limits and couplings that allow the distal link at 90 degrees "
-            "or more to the palm (sum of the joint angles >= pi/2) with every coupled joint "
-            "inside its limits; no configuration does"
+            "joints: expected limits and couplings that allow the distal link at "
+            f"{math.degrees(MIN_LAST_LINK_ANGLE):.0f} degrees or more to the palm (sum of the "
+            f"joint angles >= {MIN_LAST_LINK_ANGLE:.4f} rad) with every coupled joint inside "
+            "its limits; no configuration does"
         )
 
 

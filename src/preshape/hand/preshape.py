@@ -1,17 +1,11 @@
-"""Task-specific preshapes (Wren & Fisher, "Generation of the Grasp Strategy").
+"""Fitting a task preshape to an aperture.
 
 In a preshape all digits flex in parallel with the same joint values q (coupled joints
 follow their drivers) and the fingers abduct by δ. The aperture wanted — its *size*, the
 distance from the thumb tip to the midpoint of the finger tips, or the digits' mean radial
-tip offset — is one equation on the free joints; each preshape's rule picks, among the
-configurations that meet it within the joint limits and with the distal link not pointing
-away from the centre (θ_last = Σ q ≥ π/2), the one that minimises its deviation:
-
-- PRECISION: |θ_last − 3π/4| (distal link at π/4 to the palm, contact at the tips);
-- LATERAL: |θ_last − π/2| (distal link perpendicular to the palm);
-- MANIPULATION: Σ (q_i − c_i)² over all joints, c the centres of the joint ranges;
-- HOOK: the angle between the palm normal and the line from the middle joint (the second
-  joint) to the tip, averaged over the digits.
+tip offset — is one equation on the free joints; the preshape's rule
+(:mod:`preshape.hand.rules`) picks, among the configurations that meet it and that the rules
+allow (:func:`~preshape.hand.rules.preshape_feasible`), the one of least deviation.
 
 The solver finds every crossing of the aperture level set with a grid over the free joints
 (refined by bisection), keeps the feasible ones, takes the best and polishes it with SLSQP
@@ -25,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 from scipy.optimize import minimize
 
 from preshape.arrays import read_only
@@ -37,7 +31,17 @@ from preshape.hand.kinematics import (
     forward_kinematics,
     joints_from_free,
 )
-from preshape.hand.model import Choice, FloatArray, Hand
+from preshape.hand.model import FloatArray, Hand
+from preshape.hand.rules import (
+    MIN_LAST_LINK_ANGLE,
+    PRESHAPE_RULES,
+    last_link_angle,
+    preshape_constraints,
+    preshape_feasible,
+    signed_deviation,
+    task_deviation,
+)
+from preshape.hand.rules import Preshape as Preshape  # preshape.viz.hand imports it from here
 
 #: Grid points per free joint used to find the aperture level set.
 DEFAULT_GRID = 161
@@ -45,20 +49,7 @@ _BISECTIONS = 52  # halvings of a grid cell: well below 1e-12 rad
 _FEASIBLE_TOL = 1e-12  # radians of slack on the inequality constraints
 _EQUALITY_TOL = 1e-10  # metres of aperture error accepted from the polish
 _NORMAL = np.array([0.0, 0.0, 1.0])
-
-
-class Preshape(Choice):
-    """The four task-specific preshapes."""
-
-    PRECISION = "precision"
-    LATERAL = "lateral"
-    MANIPULATION = "manipulation"
-    HOOK = "hook"
-
-    @classmethod
-    def label(cls) -> str:
-        """Preshapes are asked for as tasks."""
-        return "task"
+_BOUND_DEGREES = math.degrees(MIN_LAST_LINK_ANGLE)  # for the reasons given
 
 
 @dataclass(frozen=True)
@@ -104,25 +95,6 @@ class ApertureRange:
     maximum: float
     ideal_minimum: float | None
     ideal_maximum: float | None
-
-
-def last_link_angle(joints: ArrayLike) -> FloatArray:
-    """θ_last = Σ q: the distal link's angle to the palm plane; ``(..., n_joints)`` → ``(...)``."""
-    theta: FloatArray = np.sum(np.asarray(joints, dtype=float), axis=-1)
-    return theta
-
-
-def task_deviation(hand: Hand, task: Preshape | str, joints: ArrayLike) -> FloatArray:
-    """The preshape rule's value for shared joint values ``(..., n_joints)`` → ``(...)``.
-
-    Radians for PRECISION, LATERAL and HOOK, radians² for MANIPULATION; 0 is the ideal.
-    """
-    preshape = Preshape.parse(task)
-    q = np.asarray(joints, dtype=float)
-    if preshape is Preshape.MANIPULATION:
-        deviation: FloatArray = np.sum((q - hand.centres) ** 2, axis=-1)
-        return deviation
-    return np.abs(_signed_deviation(hand, preshape, q))
 
 
 def solve_preshape(
@@ -207,7 +179,7 @@ def aperture_range(
     delta = check_abduction(hand, abduction)
     lowest, highest = _size_extremes(hand, delta, grid)
     ideal: list[float] = []
-    if preshape is Preshape.MANIPULATION:
+    if PRESHAPE_RULES[preshape].steers == "joint centres":
         # The rule has one best configuration: the one nearest the range centres.
         best = _slsqp(
             hand,
@@ -220,7 +192,7 @@ def aperture_range(
     else:
 
         def residual(q: FloatArray) -> FloatArray:
-            return _signed_deviation(hand, preshape, q)
+            return signed_deviation(hand, preshape, q)
 
         points = _level_set(hand, residual, grid)
         points = points[_feasible(hand, joints_from_free(hand, points))]
@@ -242,36 +214,22 @@ def aperture_range(
     )
 
 
-def _signed_deviation(hand: Hand, preshape: Preshape, q: FloatArray) -> FloatArray:
-    """Signed rule residual (radians) of PRECISION, LATERAL or HOOK; 0 at the ideal."""
-    if preshape is Preshape.PRECISION:
-        return last_link_angle(q) - 0.75 * math.pi
-    if preshape is Preshape.LATERAL:
-        return last_link_angle(q) - 0.5 * math.pi
-    theta = np.cumsum(q, axis=-1)[..., None, 1:]  # (..., 1, n_joints - 1)
-    lengths = hand.link_lengths[:, 1:]  # (n_digits, n_joints - 1)
-    along = np.sum(lengths * np.cos(theta), axis=-1)
-    normal = np.sum(lengths * np.sin(theta), axis=-1)
-    off = np.arctan2(normal, along) - 0.5 * math.pi
-    wrapped: FloatArray = np.mean((off + math.pi) % (2.0 * math.pi) - math.pi, axis=-1)
-    return wrapped
-
-
 def _smooth_objective(hand: Hand, preshape: Preshape, q: FloatArray) -> float:
-    if preshape is Preshape.MANIPULATION:
+    if PRESHAPE_RULES[preshape].steers == "joint centres":
         return float(task_deviation(hand, preshape, q))
-    return float(_signed_deviation(hand, preshape, q) ** 2)
+    return float(signed_deviation(hand, preshape, q) ** 2)
 
 
 def _smooth_gradient(hand: Hand, preshape: Preshape, q: FloatArray) -> FloatArray | None:
     """Gradient of :func:`_smooth_objective` over the free joints (None: use differences)."""
     A = _free_jacobian(hand)
-    if preshape is Preshape.MANIPULATION:
+    steers = PRESHAPE_RULES[preshape].steers
+    if steers == "joint centres":
         gradient: FloatArray = 2.0 * A.T @ (q - hand.centres)
         return gradient
-    if preshape is Preshape.HOOK:
+    if steers == "hook line":
         return None
-    along_sum: FloatArray = 2.0 * float(_signed_deviation(hand, preshape, q)) * A.sum(axis=0)
+    along_sum: FloatArray = 2.0 * float(signed_deviation(hand, preshape, q)) * A.sum(axis=0)
     return along_sum
 
 
@@ -308,21 +266,9 @@ def _radial(hand: Hand, q: FloatArray) -> FloatArray:
     return offsets
 
 
-def _constraints(hand: Hand, q: FloatArray) -> FloatArray:
-    """Inequalities ``(..., m)``, all ≥ 0 when feasible: θ_last ≥ π/2, coupled-joint limits."""
-    coupled = [i for i, j in enumerate(hand.joints) if j.coupling is not None]
-    parts = [last_link_angle(q)[..., None] - 0.5 * math.pi]
-    if coupled:
-        parts += [q[..., coupled] - hand.lower[coupled], hand.upper[coupled] - q[..., coupled]]
-    inequalities: FloatArray = np.concatenate(parts, axis=-1)
-    return inequalities
-
-
 def _feasible(hand: Hand, q: FloatArray) -> NDArray[np.bool_]:
-    """Whether shared joints ``(..., n_joints)`` satisfy every constraint; ``(...)`` bool."""
-    inside = np.all((q >= hand.lower - _FEASIBLE_TOL) & (q <= hand.upper + _FEASIBLE_TOL), axis=-1)
-    feasible: NDArray[np.bool_] = inside & np.all(_constraints(hand, q) >= -_FEASIBLE_TOL, axis=-1)
-    return feasible
+    """Whether shared joints ``(..., n_joints)`` are feasible to the solver's tolerance."""
+    return preshape_feasible(hand, q, tol=_FEASIBLE_TOL)
 
 
 def _free(hand: Hand, q: FloatArray) -> FloatArray:
@@ -397,7 +343,7 @@ def _slsqp(
     constraints: list[dict[str, object]] = [
         {
             "type": "ineq",
-            "fun": lambda x: _constraints(hand, joints_from_free(hand, x)),
+            "fun": lambda x: preshape_constraints(hand, joints_from_free(hand, x)),
             "jac": lambda x: ineq_jacobian,
         }
     ]
@@ -451,17 +397,18 @@ def _polish_size(
 
 
 def _feasible_samples(hand: Hand, grid: int) -> FloatArray:
-    """Feasible free-joint points ``(K, n_free)``: the grid's and the boundary θ_last = π/2."""
+    """Feasible free-joint points ``(K, n_free)``: the grid's and those on the bound on
+    θ_last (:data:`~preshape.hand.rules.MIN_LAST_LINK_ANGLE`)."""
     axes = _grid_axes(hand, grid)
     mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
     inside = _feasible(hand, joints_from_free(hand, mesh))
-    # The boundary θ_last = π/2 may fall between grid points: add its crossings.
-    edge = _level_set(hand, lambda q: last_link_angle(q) - 0.5 * math.pi, grid)
+    # The bound may fall between grid points: add its crossings.
+    edge = _level_set(hand, lambda q: last_link_angle(q) - MIN_LAST_LINK_ANGLE, grid)
     points = np.concatenate([mesh[inside], edge[_feasible(hand, joints_from_free(hand, edge))]])
     if not len(points):
         raise HandError(
             f"hand {hand.name!r}: no configuration within the joint limits keeps the distal "
-            "link at 90 degrees or more to the palm; widen the joint limits"
+            f"link at {_BOUND_DEGREES:.0f} degrees or more to the palm; widen the joint limits"
         )
     return points
 
@@ -483,12 +430,12 @@ def _infeasible(
         reason = (
             f"aperture {target * 1e3:.1f} mm is outside the {lowest * 1e3:.1f}-"
             f"{highest * 1e3:.1f} mm this hand reaches at abduction {math.degrees(delta):.1f} deg "
-            "with the distal links at 90 deg or more to the palm"
+            f"with the distal links at {_BOUND_DEGREES:.0f} deg or more to the palm"
         )
     else:
         reason = (
             f"radial tip offset {target * 1e3:.1f} mm is not reachable within the joint "
-            "limits with the distal links at 90 deg or more to the palm"
+            f"limits with the distal links at {_BOUND_DEGREES:.0f} deg or more to the palm"
         )
     nan = float("nan")
     return PreshapeSolution(

@@ -26,7 +26,7 @@ from preshape.hand.kinematics import (
     link_capsules,
 )
 from preshape.hand.model import Choice, FloatArray, Hand
-from preshape.hand.preshape import Preshape
+from preshape.hand.rules import Preshape
 
 # Gauss–Legendre nodes for the arc length: the tip speed is a short trigonometric sum, so
 # 32 nodes integrate it to rounding error over any travel up to π.

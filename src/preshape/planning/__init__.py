@@ -9,19 +9,31 @@ several tasks;
 :func:`plan_to_dict` / :func:`write_plan` (:func:`write_plan_data` for the dict) /
 :func:`read_plan` give the plan file
 (``"schema": "preshape.plan/1"``).
+
+The modules, in the order a plan goes through them: ``inputs`` (the task, the hand, and
+:func:`prepare`), ``wrist_error`` (the error box and its corner poses), ``obstacles`` (the
+object as the collision checks see it), ``sets`` (candidate grasping sets), ``planner``
+(:func:`plan_features`, :func:`plan`), ``context`` (what planning one set takes),
+``one_set`` (one set planned into a grasp), ``fitting`` (steps 2-7) with ``heights`` (steps
+3-4), ``aperture`` (steps 5-6) and ``preshapes`` (the task preshape table),
+``trajectories`` (the trajectories tried and the choice) with ``expansion`` (the preshape
+opened clear), ``first_contacts`` (the digits closed), ``digit_planes`` (the digits' planes
+those are computed in) and ``clearance`` (gaps of digits and palm), ``retries`` (the sets
+no first try grasped, tried again), ``ranking``, ``result`` (the plan's values),
+``planfile`` (the plan file), ``planschema`` (its validation) and ``options``.
 """
 
+from preshape.planning.inputs import prepare
 from preshape.planning.options import PlanOptions
 from preshape.planning.planfile import (
-    SCHEMA,
     joint_values,
     plan_to_dict,
     read_plan,
-    validate_plan,
     write_plan,
     write_plan_data,
 )
-from preshape.planning.planner import PLANNED_TASKS, hand_span, plan, plan_features, prepare
+from preshape.planning.planner import PLANNED_TASKS, hand_span, plan, plan_features
+from preshape.planning.planschema import SCHEMA, validate_plan
 from preshape.planning.result import (
     Closure,
     Contact,

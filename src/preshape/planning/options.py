@@ -59,7 +59,7 @@ class PlanOptions:
             as a unit of the minimum friction coefficient in the ranking.
         centre_scale: horizontal distance (m) of the centroid of the object's scanned points
             from the grasp axis (the segment from the thumb's contact to the fingers' mean, see
-            :func:`preshape.planning.planner.centre_offset`) that counts as much as a unit of
+            :func:`preshape.planning.ranking.centre_offset`) that counts as much as a unit of
             the minimum friction coefficient in the ranking: the weight's torque about a grasp
             far from the centre of mass turns the object out of the digits as it rises.
         trajectory: ``"proximal"`` or ``"distal"`` to try only that digit trajectory (an

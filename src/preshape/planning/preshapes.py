@@ -2,15 +2,15 @@
 
 The planner asks the preshape rule of ``preshape.hand`` for the joints that reach a radial tip
 offset many times per object. :class:`PreshapeTable` samples the feasible joint space once
-(coupled joints inside their limits, distal link at π/2 or more to the palm), keeps the sample
-of least task deviation in each bin of radial offset, and answers a query from its bin's sample
-moved onto the exact offset by Newton steps — onto the rule's ideal too (θ_last = its target)
-where that is reachable.
+(coupled joints inside their limits, the distal link within the rules' bound,
+:data:`~preshape.hand.MIN_LAST_LINK_ANGLE`), keeps the sample of least task deviation in each
+bin of radial offset, and answers a query from its bin's sample moved onto the exact offset by
+Newton steps — onto the rule's ideal too (θ_last = its target,
+:data:`~preshape.hand.PRESHAPE_RULES`) where that is reachable.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -18,13 +18,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from preshape.arrays import read_only
-from preshape.hand import Hand, Preshape, joints_from_free, last_link_angle, task_deviation
+from preshape.hand import (
+    MIN_LAST_LINK_ANGLE,
+    PRESHAPE_RULES,
+    Hand,
+    Preshape,
+    joints_from_free,
+    last_link_angle,
+    task_deviation,
+)
 from preshape.planning.sets import FloatArray
 from preshape.sensing.grouping import least_per_key
 
 _BIN = 2.5e-4  # metres of radial offset per table bin
 _WINDOW = 2e-3  # metres of radial offset about a query searched for a better start
-_IDEAL = {Preshape.PRECISION: 0.75 * math.pi, Preshape.LATERAL: 0.5 * math.pi}
 _FEASIBLE_TOL = 1e-9
 
 
@@ -69,10 +76,10 @@ class PreshapeTable:
         if ok.any():
             deviation = task_deviation(hand, self.task, joints_from_free(hand, tries))
             best = tries[np.flatnonzero(ok)[np.argmin(deviation[ok])]]
-        ideal = _IDEAL.get(self.task)
-        if ideal is not None and n_free == 2:
+        rule = PRESHAPE_RULES[self.task]
+        if rule.steers == "last link" and n_free == 2:
             # Where the rule's ideal meets the offset, land on both exactly.
-            both, reached = _newton(hand, x[None], np.ones((1, n_free)), target, ideal)
+            both, reached = _newton(hand, x[None], np.ones((1, n_free)), target, rule.target)
             if reached[0] and _deviation(self, both[0]) <= _deviation(self, best):
                 best = both[0]
         return joints_from_free(hand, best)
@@ -103,9 +110,10 @@ def radial_offset(hand: Hand, q: FloatArray) -> FloatArray:
 
 
 def feasible(hand: Hand, q: FloatArray) -> NDArray[np.bool_]:
-    """Whether shared joints ``(..., n_joints)`` are inside the limits with θ_last ≥ π/2."""
+    """Whether shared joints ``(..., n_joints)`` are inside the limits with θ_last at least
+    :data:`~preshape.hand.MIN_LAST_LINK_ANGLE`; ``(...)`` bool."""
     lower, upper = hand.lower - _FEASIBLE_TOL, hand.upper + _FEASIBLE_TOL
-    ok: NDArray[np.bool_] = last_link_angle(q) >= 0.5 * math.pi - _FEASIBLE_TOL
+    ok: NDArray[np.bool_] = last_link_angle(q) >= MIN_LAST_LINK_ANGLE - _FEASIBLE_TOL
     for j in range(q.shape[-1]):
         ok = ok & (q[..., j] >= lower[j]) & (q[..., j] <= upper[j])
     return ok

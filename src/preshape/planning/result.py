@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from preshape.hand import Hand, Preshape, Strategy
-from preshape.planning.sets import FeatureLike, FloatArray, GraspingSet
+from preshape.planning.sets import ROLES, FeatureLike, FloatArray, GraspingSet
 from preshape.sensing.scan import ScanSet
 
 
@@ -97,7 +97,7 @@ class Grasp:
     @property
     def digit_features(self) -> dict[str, int]:
         """The feature id of each role."""
-        return dict(zip(("thumb", "finger1", "finger2"), self.grasping_set.ids, strict=True))
+        return dict(zip(ROLES, self.grasping_set.ids, strict=True))
 
 
 @dataclass(frozen=True)

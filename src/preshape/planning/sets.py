@@ -28,6 +28,8 @@ from preshape.planning.options import PlanOptions
 
 FloatArray = NDArray[np.float64]
 
+#: The digits' roles in a grasping set, in the order of :attr:`GraspingSet.ids`.
+ROLES = ("thumb", "finger1", "finger2")
 #: Feature kinds that may oppose themselves.
 CURVED_KINDS = ("sphere", "cylinder", "quadric")
 #: Azimuth bins of the normal direction histograms (5 degrees each).

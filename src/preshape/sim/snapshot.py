@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from preshape.errors import SimError
-from preshape.sim.trial import PlannedGrasp, Protocol, Simulation, closed_grasp
+from preshape.sim.trial import PlannedGrasp, Simulation, TrialProtocol, closed_grasp
 
 _SIZE = (480, 640)  # height, width (pixels); the model's offscreen buffer is as large
 
@@ -55,7 +55,7 @@ def snapshot(
     path: str | Path,
     *,
     wrist_error: ArrayLike = (0.0, 0.0, 0.0),
-    protocol: Protocol | None = None,
+    protocol: TrialProtocol | None = None,
 ) -> str:
     """Write a PNG of ``grasp`` closed on the object; returns how it was drawn
     (``"mujoco"`` or ``"matplotlib"``, when offscreen rendering is not available)."""

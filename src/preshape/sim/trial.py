@@ -2,20 +2,21 @@
 
 One trial: the wrist goes to the planned pose plus a wrist error (an offset in the palm frame,
 as the planner's error box is), the digits to the expanded preshape, and the trial fails at
-once if a hand geom starts more than 1 mm inside the object or the ground. The digits then
-close along the planned trajectory — PROXIMAL drives α, DISTAL drives β (γ follows through its
+once if a hand geom starts too deep inside the object or the ground. The digits then close
+along the planned trajectory — PROXIMAL drives α, DISTAL drives β (γ follows through its
 coupling) — each target ramping to its joint limit until every digit has stalled, on the
 object or at the limit. A digit that stalls on a contact keeps its servo's target a squeeze
-torque beyond where it stopped: 1 N·m plus 0.2 N·m per newton of the object's weight for a
-finger of the built-in hands (a grip force that follows the load, as a hand weighing the object
-at its wrist sets it), at most its torque limit, and in proportion to the torque limits (the
-thumb, which opposes both fingers, twice a finger's). The squeeze settles for 0.2 s. Too weak a
-squeeze lets a heavy object held off its centre of mass (a bottle lying on its side, grasped a
-few centimetres from its middle) turn out of the grasp; too strong a one turns a light object
-held by slightly unbalanced tips. The wrist then rises 10 cm in 1 s and holds 1 s. The grasp
-held when the object rose at least 8 cm and moved less than 2 cm and 15° relative to the
-palm during lift and hold. The gravity test starts from the held grasp and turns gravity on the
-object to each of ±x, ±y, ±z (world) in turn; a grasp that did not hold the lift fails all six.
+torque beyond where it stopped: a base torque plus a share of the object's weight (a grip
+force that follows the load, as a hand weighing the object at its wrist sets it), at most its
+torque limit, and in proportion to the torque limits (the thumb, which opposes both fingers,
+as hard as the two together). The squeeze settles. Too weak a squeeze lets a heavy object held
+off its centre of mass (a bottle lying on its side, grasped a few centimetres from its middle)
+turn out of the grasp; too strong a one turns a light object held by slightly unbalanced tips.
+The wrist then rises and holds. The grasp held when the object rose most of the lift and moved
+little relative to the palm during lift and hold. The gravity test starts from the held grasp
+and turns gravity on the object to each of ±x, ±y, ±z (world) in turn; a grasp that did not
+hold the lift fails all six. Every time, speed, torque and threshold is a field of
+:class:`TrialProtocol`, where its unit and default are given.
 Everything is deterministic: the same grasp and wrist error give the same result.
 """
 
@@ -49,36 +50,55 @@ _ROLES = ("thumb", "finger1", "finger2")
 
 
 @dataclass(frozen=True)
-class Protocol:
-    """Timing and thresholds of a trial (SI: s, m, rad, rad/s).
+class TrialProtocol:
+    """Timing and thresholds of a trial (SI: s, m, rad, rad/s, N·m).
 
-    ``close_speed`` is the ramp of the driven joints' targets. A digit stalls when its driven
-    joint lags its target by ``stall_lag`` and it touches the object, or touches the table and
-    moves slower than ``stall_speed`` (pressed on the table, it closes on, sliding along it
-    where friction lets it): its target is then set a squeeze torque beyond where it stopped,
-    ``squeeze`` N·m plus ``squeeze_per_weight`` N·m per newton of the object's weight (its
-    mass times g), at most the weakest digit's torque limit, and scaled for each digit by its
-    actuator's torque limit over the weakest digit's (so a thumb of twice a finger's limit
-    squeezes as hard as the two fingers it opposes). Closure ends when every digit has stalled
-    or rests at its joint limit (slower than ``stall_speed``), or
-    after ``close_time``; the squeeze lasts ``squeeze_time``.
+    The rise a held grasp needs is a share of the protocol's own lift; slip and rotation are
+    the object's motion relative to the palm, which the lift does not scale, and stay absolute.
     """
 
+    #: rad/s: the ramp of the driven joints' targets while closing.
     close_speed: float = 2.0
+    #: s: the longest closure; it ends sooner when every digit has stalled or rests at its
+    #: joint limit (slower than ``stall_speed``).
     close_time: float = 1.5
+    #: rad: a digit touching the object whose driven joint lags its target by this much stalls.
     stall_lag: float = 0.02
+    #: rad/s: a digit touching the table stalls once slower than this (pressed on the table,
+    #: it closes on, sliding along it where friction lets it).
     stall_speed: float = 0.05
+    #: N·m: a stalled digit's target is set a squeeze torque beyond where it stopped: this
+    #: plus ``squeeze_per_weight`` times the object's weight, at most the weakest digit's torque
+    #: limit, scaled for each digit by its actuator's torque limit over the weakest digit's (so
+    #: a thumb of twice a finger's limit squeezes as hard as the two fingers it opposes).
     squeeze: float = 1.0
+    #: N·m per newton of the object's weight (its mass times g) added to ``squeeze``.
     squeeze_per_weight: float = 0.2
+    #: s: how long the squeeze settles before the lift.
     squeeze_time: float = 0.2
+    #: m: how far the wrist rises, at a constant speed over ``lift_time``.
     lift_height: float = 0.10
+    #: s: how long the lift takes.
     lift_time: float = 1.0
+    #: s: how long the wrist then holds still.
     hold_time: float = 1.0
-    min_rise: float = 0.08
+    #: The share of ``lift_height`` the object must rise for the grasp to hold (:attr:`min_rise`).
+    min_rise_fraction: float = 0.8
+    #: m: the most the object may move relative to the palm during lift and hold, or in one
+    #: direction of the gravity test, for the grasp to hold.
     max_slip: float = 0.02
+    #: rad: the most the object may turn relative to the palm, likewise.
     max_rotation: float = math.radians(15.0)
+    #: m: the deepest a hand geom may start inside the object or the ground.
     max_penetration: float = 0.001
+    #: s: how long gravity pulls in each direction of the gravity test.
     gravity_time: float = 0.5
+
+    @property
+    def min_rise(self) -> float:
+        """m: how far the object must rise for the grasp to hold, ``min_rise_fraction`` of
+        ``lift_height``."""
+        return self.min_rise_fraction * self.lift_height
 
 
 @dataclass(frozen=True, eq=False)
@@ -317,7 +337,7 @@ class _Run:
         on_object, on_ground = self._hits(self.sim.object_geoms, self.table_geoms)
         return np.isin(self.digit_roles, on_object), np.isin(self.digit_roles, on_ground)
 
-    def close(self, protocol: Protocol) -> None:
+    def close(self, protocol: TrialProtocol) -> None:
         m, d = self.model, self.data
         dt = m.opt.timestep
         kp = m.actuator_gainprm[self.actuators, 0]
@@ -358,7 +378,7 @@ class _Run:
         body = self.sim.hand_body
         return self.data.xpos[body].copy(), self.data.xquat[body].copy()
 
-    def lift(self, protocol: Protocol) -> tuple[float, float, float]:
+    def lift(self, protocol: TrialProtocol) -> tuple[float, float, float]:
         """Lift and hold; returns (rise, slip, rotation) in m, m, rad."""
         m, d = self.model, self.data
         dt = m.opt.timestep
@@ -375,7 +395,7 @@ class _Run:
         slip, rotation = _slip(poses)
         return float(poses[-1, 2] - poses[0, 2]), float(slip.max()), float(rotation.max())
 
-    def gravity(self, protocol: Protocol) -> tuple[bool, ...]:
+    def gravity(self, protocol: TrialProtocol) -> tuple[bool, ...]:
         m = self.model
         body = self.sim.object_body
         weight = float(m.body_subtreemass[body]) * GRAVITY
@@ -414,11 +434,11 @@ def closed_grasp(
     grasp: PlannedGrasp,
     *,
     wrist_error: ArrayLike = (0.0, 0.0, 0.0),
-    protocol: Protocol | None = None,
+    protocol: TrialProtocol | None = None,
 ) -> Any:
     """The ``mujoco.MjData`` of ``grasp`` closed and squeezed on the object (not lifted)."""
     run, _ = _start(sim, grasp, wrist_error)
-    run.close(protocol or Protocol())
+    run.close(protocol or TrialProtocol())
     return run.data
 
 
@@ -427,12 +447,12 @@ def run_trial(
     grasp: PlannedGrasp,
     *,
     wrist_error: ArrayLike = (0.0, 0.0, 0.0),
-    protocol: Protocol | None = None,
+    protocol: TrialProtocol | None = None,
     gravity: bool = False,
 ) -> TrialResult:
     """Execute ``grasp`` on ``sim`` with the wrist offset by ``wrist_error`` (3,) m in the palm
     frame; with ``gravity``, also run the six-direction gravity test."""
-    protocol = protocol or Protocol()
+    protocol = protocol or TrialProtocol()
     run, shown = _start(sim, grasp, wrist_error)
     reason = run.penetration(protocol.max_penetration)
     if reason:

@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 from preshape.sim.model import SimOptions
 from preshape.sim.objects import SimObject
 from preshape.sim.trial import (
-    Protocol,
+    TrialProtocol,
     TrialResult,
     grasp_from_plan,
     make_simulation,
@@ -56,7 +56,7 @@ def verify(
     wrist_error: float | ArrayLike = 0.01,
     seed: int = 0,
     gravity: bool = True,
-    protocol: Protocol | None = None,
+    protocol: TrialProtocol | None = None,
     options: SimOptions | None = None,
 ) -> Verification:
     """Run grasp ``grasp`` of a validated plan file's content on ``obj``: at zero error and
