@@ -492,6 +492,7 @@ def _plan_garbage(data: dict[str, Any], rng: random.Random) -> Iterator[tuple[Pa
     ]
     yield ("input", "T_world_object"), mirror, "not a mirror"
     yield ("grasps", 0, "aperture_plane_z"), 1e6, "a coordinate within ±1000 m"
+    yield ("input", "n_views"), 0, "at least 1 view for a scene input"
     yield ("features", 0, "kind"), "blob", "one of plane, sphere, cylinder, quadric"
     yield ("features", 0, "normal"), [0.0, 0.0, 0.0], "a unit vector"
     yield ("grasps", 0, "contacts", 0, "normal"), [0.0, 0.0, 2.0], "a unit vector"

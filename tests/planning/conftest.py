@@ -7,14 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from numpy.typing import NDArray
 
+from preshape.arrays import FloatArray
 from preshape.sensing.fusion import fuse
 from preshape.sensing.objects import ProceduralObject
 from preshape.sensing.scan import ScanSet
 from preshape.sensing.striper import scan_object
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)

@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
+from preshape.arrays import FloatArray
 from preshape.planning import GraspingSet, candidate_sets
 from preshape.planning.sets import (
     AZIMUTH_BINS,
@@ -17,7 +18,6 @@ from preshape.planning.sets import (
     opposed_counts,
 )
 
-FloatArray = NDArray[np.float64]
 ANGLE = math.radians(60.0)
 TILT = math.radians(60.0)
 

@@ -11,6 +11,7 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from preshape.arrays import BoolArray, FloatArray
 from preshape.segmentation import SegmentOptions
 from preshape.segmentation.features import (
     fingertip_opening,
@@ -20,7 +21,7 @@ from preshape.segmentation.features import (
 )
 from preshape.segmentation.view import ViewData, prepare_view
 from preshape.sensing.objects import sphere
-from preshape.sensing.scan import BoolArray, FloatArray, Intrinsics
+from preshape.sensing.scan import Intrinsics
 from preshape.sensing.striper import scan_object
 
 _FOUR = ndimage.generate_binary_structure(2, 1)

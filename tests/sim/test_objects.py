@@ -211,3 +211,11 @@ def test_a_manifest_that_is_not_a_readable_document_is_refused(
 def test_make_object_refuses_a_mass_that_is_not_a_positive_number(mass: object) -> None:
     with pytest.raises(SimError, match="object mass: expected a positive number of kilograms"):
         make_object(_box((0.02,) * 3, (0, 0, 0.01)), name="box", mass=mass)  # type: ignore[arg-type]
+
+
+def test_a_mesh_listed_twice_is_refused(tmp_path: Path) -> None:
+    mesh = _manifest_beside_a_box(tmp_path, {})
+    entries = [{"mesh": "thing/mesh.stl", "mass_kg": 0.1}, {"mesh": "./thing/mesh.stl"}]
+    (tmp_path / "manifest.json").write_text(json.dumps({"objects": entries}))
+    with pytest.raises(SimError, match=r"objects\[1\]\.mesh: .* is objects\[0\]'s mesh too"):
+        load_object(mesh)

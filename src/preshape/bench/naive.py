@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from preshape.arrays import FloatArray
 from preshape.errors import SimError
 from preshape.hand import (
     Hand,
@@ -17,8 +17,6 @@ from preshape.hand import (
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import preshape_table
 from preshape.sim import PlannedGrasp
-
-FloatArray = NDArray[np.float64]
 
 
 def _sweep_depth(hand: Hand, q: FloatArray, delta: float, *, samples: int = 64) -> float:

@@ -28,6 +28,7 @@ from preshape.cli.plan import (
     write_outputs,
 )
 from preshape.hand import digit_frames, load_hand
+from preshape.planning import PLANNED_TASKS
 from preshape.planning.planfile import rejection
 from preshape.sensing.scenes import scene_names
 from preshape.viz.plan import format_deviation, plan_hand, range_figure
@@ -35,7 +36,7 @@ from preshape.viz.plan import format_deviation, plan_hand, range_figure
 #: Default output folder of ``preshape demo``.
 DEFAULT_OUT = "demo-out"
 SCENES = scene_names()
-TASKS = ("precision", "lateral", "manipulation")
+TASKS = tuple(task.value for task in PLANNED_TASKS)
 WRIST_ERROR = 0.01
 _CENTRE_TOLERANCE = 0.002  # metres: "grasped around its centre"
 _ABDUCTED = math.radians(1.0)

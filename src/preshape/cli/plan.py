@@ -19,8 +19,9 @@ from typing import TYPE_CHECKING, Any
 
 from preshape.cli.hand import add_hand_argument, add_wrist_error_argument
 from preshape.errors import PlanningError
-from preshape.hand import Preshape, load_hand
-from preshape.viz.plan import ROLES, format_deviation
+from preshape.hand import ROLES, load_hand
+from preshape.planning import PLANNED_TASKS
+from preshape.viz.plan import format_deviation
 
 if TYPE_CHECKING:
     from preshape.planning import Plan, PlanOptions
@@ -29,7 +30,6 @@ if TYPE_CHECKING:
 DEFAULT_OUT = "plan-out"
 #: Grasps drawn, best first.
 FIGURES = 3
-_TASKS = (Preshape.PRECISION, Preshape.LATERAL, Preshape.MANIPULATION)
 
 
 def register(subparsers: Any) -> None:
@@ -49,7 +49,7 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("input", metavar="INPUT", help="built-in scene name or input file")
     parser.add_argument(
-        "--task", required=True, choices=[t.value for t in _TASKS], help="the grasp's task"
+        "--task", required=True, choices=[t.value for t in PLANNED_TASKS], help="the grasp's task"
     )
     add_hand_argument(parser)
     add_wrist_error_argument(parser)

@@ -13,10 +13,11 @@ from typing import Any
 
 import numpy as np
 
+from preshape.arrays import FloatArray
 from preshape.errors import QualityError
 from preshape.files import finite_number, read_json, shown
 from preshape.quality import epsilon, force_closure, min_friction
-from preshape.quality.contacts import FloatArray, check_coefficient, validate_contacts
+from preshape.quality.contacts import check_coefficient, validate_contacts
 
 
 def register(subparsers: Any) -> None:

@@ -21,7 +21,7 @@ from preshape.hand.kinematics import (
     point_radii,
     radial_offsets,
 )
-from preshape.hand.model import Abduction, Coupling, Digit, Hand, Joint, Link
+from preshape.hand.model import ROLES, Abduction, Coupling, Digit, Hand, Joint, Link
 from preshape.hand.preshape import ApertureRange, PreshapeSolution, aperture_range, solve_preshape
 from preshape.hand.rules import (
     MIN_LAST_LINK_ANGLE,
@@ -45,6 +45,7 @@ __all__ = [
     "BUILTIN_HANDS",
     "MIN_LAST_LINK_ANGLE",
     "PRESHAPE_RULES",
+    "ROLES",
     "STRATEGIES",
     "Abduction",
     "ApertureRange",

@@ -17,9 +17,9 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike
 
-from preshape.arrays import read_only
+from preshape.arrays import FloatArray, read_only
 from preshape.errors import HandError
-from preshape.hand.model import FloatArray, Hand
+from preshape.hand.model import Hand
 
 
 @dataclass(frozen=True)

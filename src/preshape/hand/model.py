@@ -17,12 +17,9 @@ from functools import cached_property
 from typing import Self
 
 import numpy as np
-from numpy.typing import NDArray
 
-from preshape.arrays import read_only
+from preshape.arrays import FloatArray, read_only
 from preshape.errors import HandError
-
-FloatArray = NDArray[np.float64]
 
 
 class Choice(enum.Enum):
@@ -48,6 +45,10 @@ class Choice(enum.Enum):
                 return member
         accepted = ", ".join(str(m.value) for m in cls)
         raise HandError(f"{cls.label()} {name!r}: expected one of {accepted}")
+
+
+#: The roles of a three-digit hand's digits, thumb first, as plans and the planner name them.
+ROLES = ("thumb", "finger1", "finger2")
 
 
 @dataclass(frozen=True)
@@ -152,9 +153,8 @@ class Hand:
 
     @property
     def role_indices(self) -> dict[str, int]:
-        """Digit index of each role: ``thumb``, ``finger1``, ``finger2``."""
-        f1, f2 = self.finger_indices
-        return {"thumb": self.thumb_index, "finger1": f1, "finger2": f2}
+        """Digit index of each of the :data:`ROLES`."""
+        return dict(zip(ROLES, (self.thumb_index, *self.finger_indices), strict=True))
 
     @cached_property
     def joint_names(self) -> tuple[str, ...]:

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
-from preshape.arrays import read_only
+from preshape.arrays import FloatArray, read_only
 from preshape.errors import HandError
 from preshape.hand.kinematics import (
     aperture_size,
@@ -31,17 +31,17 @@ from preshape.hand.kinematics import (
     forward_kinematics,
     joints_from_free,
 )
-from preshape.hand.model import FloatArray, Hand
+from preshape.hand.model import Hand
 from preshape.hand.rules import (
     MIN_LAST_LINK_ANGLE,
     PRESHAPE_RULES,
+    Preshape,
     last_link_angle,
     preshape_constraints,
     preshape_feasible,
     signed_deviation,
     task_deviation,
 )
-from preshape.hand.rules import Preshape as Preshape  # preshape.viz.hand imports it from here
 
 #: Grid points per free joint used to find the aperture level set.
 DEFAULT_GRID = 161

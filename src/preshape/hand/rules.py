@@ -22,8 +22,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from preshape.arrays import FloatArray
 from preshape.errors import HandError
-from preshape.hand.model import Choice, FloatArray, Hand
+from preshape.hand.model import Choice, Hand
 
 
 class Preshape(Choice):

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from preshape.arrays import read_only
+from preshape.arrays import FloatArray, read_only
 from preshape.errors import HandError
 from preshape.hand.kinematics import (
     Capsules,
@@ -25,7 +25,7 @@ from preshape.hand.kinematics import (
     forward_kinematics,
     link_capsules,
 )
-from preshape.hand.model import Choice, FloatArray, Hand
+from preshape.hand.model import Choice, Hand
 from preshape.hand.rules import Preshape
 
 # Gauss–Legendre nodes for the arc length: the tip speed is a short trigonometric sum, so

@@ -22,10 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from preshape.hand import Hand, digit_frames
+from preshape.arrays import FloatArray
+from preshape.hand import ROLES, Hand, digit_frames
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable
-from preshape.planning.sets import ROLES, FeatureLike, FloatArray, GraspingSet, prepared
+from preshape.planning.sets import FeatureLike, GraspingSet, prepared
 
 _MAX_CUT_POINTS = 40
 

@@ -12,10 +12,10 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from preshape.arrays import FloatArray
 from preshape.hand import Hand, digit_frames, forward_kinematics
 from preshape.planning.digit_planes import least_along_last, surface_radii
 from preshape.planning.obstacles import Obstacles
-from preshape.planning.sets import FloatArray
 
 _AXIS_STEP = 3e-3  # metres between the points of a link's axis in clearance queries
 _NEAR = 3e-3  # metres: the touching point is first looked for this close to a digit

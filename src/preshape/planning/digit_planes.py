@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from preshape.arrays import BoolArray, FloatArray, IntArray
 from preshape.hand import Hand, digit_frames
-from preshape.planning.obstacles import BoolArray, IntArray, Obstacles
-from preshape.planning.sets import FloatArray
+from preshape.planning.obstacles import Obstacles
 from preshape.sensing.grouping import least_per_key
 
 _CELL = 2e-3  # metres: of the points in one cell of a digit's plane, one is kept

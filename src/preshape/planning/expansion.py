@@ -18,11 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from preshape.arrays import FloatArray
 from preshape.hand import Hand
 from preshape.planning.clearance import clearance_at
 from preshape.planning.fitting import Fit
 from preshape.planning.obstacles import Obstacles
-from preshape.planning.sets import FloatArray
 
 _OPEN_SAMPLES = 12
 _OPEN_REFINE = 33  # openings tried within the step before the first clear one

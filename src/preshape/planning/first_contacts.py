@@ -14,6 +14,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike
 
+from preshape.arrays import BoolArray, FloatArray, IntArray
 from preshape.hand import Hand, Trajectory, digit_frames
 from preshape.planning.digit_planes import (
     Slabs,
@@ -24,8 +25,7 @@ from preshape.planning.digit_planes import (
     point_slabs,
     surface_radii,
 )
-from preshape.planning.obstacles import GROUND, NOTHING, BoolArray, IntArray, Obstacles
-from preshape.planning.sets import FloatArray
+from preshape.planning.obstacles import GROUND, NOTHING, Obstacles
 
 _SUBSAMPLES = 16  # evaluations per refinement round of a first contact
 _CHUNK = 4  # trajectory samples swept at once before the groups that touched are dropped

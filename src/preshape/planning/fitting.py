@@ -17,8 +17,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from preshape.arrays import FloatArray
 from preshape.errors import PlanningError
-from preshape.hand import digit_frames, forward_kinematics
+from preshape.hand import ROLES, digit_frames, forward_kinematics
 from preshape.planning.aperture import Aperture, CutCurve, cut_curves, fit_aperture
 from preshape.planning.clearance import palm_gap
 from preshape.planning.heights import (
@@ -30,7 +31,7 @@ from preshape.planning.heights import (
 from preshape.planning.obstacles import Obstacles
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable, radial_offset
-from preshape.planning.sets import ROLES, FeatureLike, FloatArray, GraspingSet
+from preshape.planning.sets import FeatureLike, GraspingSet
 from preshape.planning.wrist_error import NO_ERROR
 
 _DOWN = np.array([0.0, 0.0, -1.0])

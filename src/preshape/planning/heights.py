@@ -18,10 +18,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from preshape.arrays import FloatArray
 from preshape.hand import Hand
 from preshape.planning.obstacles import Obstacles
 from preshape.planning.options import PlanOptions
-from preshape.planning.sets import FeatureLike, FloatArray, prepared
+from preshape.planning.sets import FeatureLike, prepared
 
 #: Points a cut curve needs, at each height of the set's features.
 MIN_CUT_POINTS = 3

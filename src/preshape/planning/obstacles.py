@@ -12,14 +12,12 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
-from preshape.planning.sets import FeatureLike, FloatArray
+from preshape.arrays import FloatArray, IntArray
+from preshape.planning.sets import FeatureLike
 from preshape.sensing.grouping import first_per_cube
-
-IntArray = NDArray[np.int64]
-BoolArray = NDArray[np.bool_]
 
 #: Feature id of a contact with the ground.
 GROUND = -2

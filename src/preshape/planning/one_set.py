@@ -10,13 +10,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from preshape.hand import Strategy, task_deviation
+from preshape.arrays import FloatArray
+from preshape.hand import ROLES, Strategy, task_deviation
 from preshape.planning.clearance import touching_point
 from preshape.planning.context import PlanContext
 from preshape.planning.fitting import Fit, fit_preshape
 from preshape.planning.ranking import score
 from preshape.planning.result import Closure, Contact, Grasp, JointState, Leeway, Quality
-from preshape.planning.sets import ROLES, FloatArray, GraspingSet
+from preshape.planning.sets import GraspingSet
 from preshape.planning.trajectories import (
     TrajectoryOutcome,
     choose_trajectory,

@@ -32,8 +32,8 @@ from scipy.spatial.transform import Rotation
 
 from preshape.errors import PlanningError
 from preshape.files import read_json
-from preshape.hand import Hand, hand_to_dict
-from preshape.planning.planschema import ROLES, SCHEMA, validate_plan
+from preshape.hand import ROLES, Hand, hand_to_dict
+from preshape.planning.planschema import SCHEMA, validate_plan
 from preshape.planning.result import Grasp, JointState, Plan
 from preshape.planning.sets import FeatureLike
 

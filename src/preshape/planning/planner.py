@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
+from preshape.arrays import FloatArray
 from preshape.errors import PlanningError, TooLowError, TooWideError
 from preshape.hand import Hand, Preshape, aperture_size, forward_kinematics
 from preshape.planning.context import PlanContext
@@ -35,7 +36,6 @@ from preshape.planning.result import Failure, Grasp, Plan, PlanInput, Prepared
 from preshape.planning.retries import retry_sets
 from preshape.planning.sets import (
     FeatureLike,
-    FloatArray,
     PreparedFeature,
     candidate_sets,
     check_features,

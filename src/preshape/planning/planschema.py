@@ -13,12 +13,11 @@ from scipy.spatial.transform import Rotation
 
 from preshape.errors import HandError, PlanningError
 from preshape.files import finite_number, shown
-from preshape.hand import Hand, apply_coupling, hand_from_dict
+from preshape.hand import ROLES, Hand, apply_coupling, hand_from_dict
 from preshape.segmentation.models import Kind
 from preshape.sensing.scan import MAX_COORDINATE
 
 SCHEMA = "preshape.plan/1"
-ROLES = ("thumb", "finger1", "finger2")
 
 #: How far (radians) a plan's joint value may lie outside its limit, or off its coupling:
 #: rounding in the planner's arithmetic, far below anything a hand can tell apart.
@@ -358,6 +357,11 @@ _PARAMS: dict[str, dict[str, int | None]] = {
 def _against_hand_and_features(data: dict[str, Any], hand: Hand) -> None:
     """What the schema alone cannot check: joints against ``hand``, contact links among its
     links, and feature ids among the plan's features."""
+    given = data["input"]
+    if given["kind"] != "features" and given["n_views"] < 1:
+        raise _fail(
+            "plan.input.n_views", f"at least 1 view for a {given['kind']} input", given["n_views"]
+        )
     ids = _feature_ids(data["features"])
     for f, feature in enumerate(data["features"]):
         for key, size in _PARAMS[feature["kind"]].items():

@@ -17,7 +17,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from preshape.arrays import read_only
+from preshape.arrays import FloatArray, read_only
 from preshape.hand import (
     MIN_LAST_LINK_ANGLE,
     PRESHAPE_RULES,
@@ -27,7 +27,6 @@ from preshape.hand import (
     last_link_angle,
     task_deviation,
 )
-from preshape.planning.sets import FloatArray
 from preshape.sensing.grouping import least_per_key
 
 _BIN = 2.5e-4  # metres of radial offset per table bin

@@ -10,10 +10,10 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from preshape.arrays import FloatArray
 from preshape.hand import Hand, forward_kinematics, point_radii
 from preshape.planning.options import PlanOptions
 from preshape.planning.result import Grasp
-from preshape.planning.sets import FloatArray
 
 
 def ranked(grasps: Iterable[Grasp], hand: Hand, *, error_z: float, ground_z: float) -> list[Grasp]:

@@ -5,8 +5,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from preshape.hand import Hand, Preshape, Strategy
-from preshape.planning.sets import ROLES, FeatureLike, FloatArray, GraspingSet
+from preshape.arrays import FloatArray
+from preshape.hand import ROLES, Hand, Preshape, Strategy
+from preshape.planning.sets import FeatureLike, GraspingSet
 from preshape.sensing.scan import ScanSet
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from preshape.arrays import FloatArray
 from preshape.hand import Hand
 from preshape.planning.context import PlanContext
 from preshape.planning.heights import height_range
@@ -24,7 +25,6 @@ from preshape.planning.options import PlanOptions
 from preshape.planning.result import Grasp
 from preshape.planning.sets import (
     FeatureLike,
-    FloatArray,
     GraspingSet,
     cut_counts,
     opposed_counts,

@@ -23,13 +23,11 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from preshape.arrays import FloatArray
 from preshape.errors import PlanningError
 from preshape.planning.options import PlanOptions
 
-FloatArray = NDArray[np.float64]
-
 #: The digits' roles in a grasping set, in the order of :attr:`GraspingSet.ids`.
-ROLES = ("thumb", "finger1", "finger2")
 #: Feature kinds that may oppose themselves.
 CURVED_KINDS = ("sphere", "cylinder", "quadric")
 #: Azimuth bins of the normal direction histograms (5 degrees each).
@@ -249,7 +247,7 @@ def candidate_sets(
     """Every grasping set of ``features`` whose thumb and finger features are in opposition.
 
     Order: self-opposing curved features, then two-feature sets, then three-feature sets, each
-    by feature id. In a three-feature set finger 1 (+y of the palm, DESIGN.md) is the feature
+    by feature id. In a three-feature set finger 1 (+y of the palm, docs/design.md) is the feature
     on the left of the thumb's closure, seen from above the palm.
     """
     opts = options or PlanOptions()

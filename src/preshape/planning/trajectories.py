@@ -20,7 +20,8 @@ from functools import cached_property
 
 import numpy as np
 
-from preshape.hand import Trajectory, TrajectoryKind, trajectory
+from preshape.arrays import FloatArray
+from preshape.hand import ROLES, Trajectory, TrajectoryKind, trajectory
 from preshape.planning.clearance import touching_point
 from preshape.planning.context import PlanContext
 from preshape.planning.digit_planes import Slabs, point_slabs
@@ -28,7 +29,7 @@ from preshape.planning.expansion import Opening, open_preshape
 from preshape.planning.first_contacts import FirstContacts, first_contacts, meets_object
 from preshape.planning.fitting import Fit
 from preshape.planning.obstacles import GROUND, NO_FEATURE, NOTHING
-from preshape.planning.sets import ROLES, FloatArray, GraspingSet
+from preshape.planning.sets import GraspingSet
 from preshape.planning.wrist_error import box_corners, error_poses
 
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from preshape.arrays import FloatArray
 from preshape.errors import PlanningError
-from preshape.planning.sets import FloatArray
 
 #: The box of no wrist error (m).
 NO_ERROR = (0.0, 0.0, 0.0)

@@ -18,8 +18,8 @@ from itertools import combinations
 
 import numpy as np
 
-from preshape.arrays import read_only
-from preshape.quality.contacts import FloatArray, det3
+from preshape.arrays import FloatArray, read_only
+from preshape.quality.contacts import det3
 
 #: Ray weights within this (relative to the ray's largest) of zero count as zero.
 RAY_TOL = 1e-12

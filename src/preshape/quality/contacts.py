@@ -13,13 +13,11 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from preshape.arrays import read_only
+from preshape.arrays import FloatArray, read_only
 from preshape.errors import QualityError
 from preshape.sensing.scan import MAX_COORDINATE
-
-FloatArray = NDArray[np.float64]
 
 #: Normals shorter than this (before normalisation) are rejected as zero.
 MIN_NORMAL_LENGTH = 1e-12

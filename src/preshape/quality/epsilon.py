@@ -21,8 +21,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial import ConvexHull
 
+from preshape.arrays import FloatArray
 from preshape.errors import QualityError
-from preshape.quality.contacts import FloatArray, contact_generators
+from preshape.quality.contacts import contact_generators
 from preshape.quality.hull import HullMeasures, three_contact_hull
 
 NORMS = ("L1", "Linf")

@@ -46,11 +46,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from preshape.arrays import FloatArray
 from preshape.errors import QualityError
 from preshape.quality.balance import balancing_weights
 from preshape.quality.contacts import (
     ContactWrenches,
-    FloatArray,
     best_plane,
     contact_wrenches,
     reference_and_length,

@@ -37,8 +37,8 @@ from itertools import combinations, permutations
 
 import numpy as np
 
-from preshape.arrays import read_only
-from preshape.quality.contacts import FloatArray, det3, edge_ring
+from preshape.arrays import FloatArray, read_only
+from preshape.quality.contacts import det3, edge_ring
 
 #: Margin on the facet parameters (relative to ``α ~ 1``) below which a candidate is a tie.
 FACET_TOL = 1e-9

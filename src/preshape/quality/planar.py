@@ -22,8 +22,8 @@ from itertools import combinations
 
 import numpy as np
 
-from preshape.arrays import read_only
-from preshape.quality.contacts import FloatArray, cross, det3
+from preshape.arrays import FloatArray, read_only
+from preshape.quality.contacts import cross, det3
 
 
 def critical_friction(

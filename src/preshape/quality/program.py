@@ -13,8 +13,8 @@ import highspy
 import numpy as np
 from highspy._core import _Highs
 
+from preshape.arrays import FloatArray
 from preshape.errors import QualityError
-from preshape.quality.contacts import FloatArray
 
 INF = float("inf")
 

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from preshape.arrays import FloatArray
 from preshape.quality.balance import balancing_weights
-from preshape.quality.contacts import ContactWrenches, FloatArray, cross
+from preshape.quality.contacts import ContactWrenches, cross
 from preshape.quality.program import INF, LinearProgram
 
 #: Bound on the twist's coordinates. The ratios are the same for every multiple of a

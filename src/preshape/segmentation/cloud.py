@@ -13,11 +13,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from preshape.arrays import FloatArray, IntArray
 from preshape.errors import SegmentationError
 from preshape.sensing.fusion import TABLE_HEIGHT
 from preshape.sensing.scan import (
-    FloatArray,
-    IntArray,
     PointCloud,
     RangeScan,
     ScanSet,

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from preshape.sensing.scan import BoolArray, FloatArray, IntArray
+from preshape.arrays import BoolArray, FloatArray, IntArray
 
 #: Besl's surface types, coded 1..8 (0: no type, an invalid pixel).
 SURFACE_TYPES: dict[int, str] = {

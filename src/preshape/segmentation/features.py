@@ -17,10 +17,10 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
+from preshape.arrays import BoolArray, FloatArray, IntArray
 from preshape.segmentation.growing import Patch
 from preshape.segmentation.models import ORDER, FitFailure, Kind, Surface, fit, rms
 from preshape.segmentation.view import ViewData, bounding_box, rms_limit
-from preshape.sensing.scan import BoolArray, FloatArray, IntArray
 
 _MAX_FIT_POINTS = 2000
 # A pixel seen nearly edge-on would claim an unbounded area; cap the foreshortening.

@@ -19,11 +19,11 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
+from preshape.arrays import BoolArray, FloatArray, IntArray
 from preshape.segmentation.curvature import FLAT
 from preshape.segmentation.models import ORDER, FitFailure, Plane, Surface, fit, fit_plane, rms
 from preshape.segmentation.options import SegmentOptions
 from preshape.segmentation.view import ViewData, bounding_box, rms_limit
-from preshape.sensing.scan import BoolArray, FloatArray, IntArray
 
 _FOUR = ndimage.generate_binary_structure(2, 1)
 _EIGHT = ndimage.generate_binary_structure(2, 2)

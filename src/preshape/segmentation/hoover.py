@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from preshape.arrays import BoolArray, IntArray
 from preshape.errors import SegmentationError
-from preshape.sensing.scan import BoolArray, IntArray
 
 
 @dataclass(frozen=True)

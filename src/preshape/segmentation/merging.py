@@ -17,10 +17,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from preshape.arrays import FloatArray
 from preshape.segmentation.growing import Patch
 from preshape.segmentation.models import ORDER, FitFailure, fit, rms
 from preshape.segmentation.view import ViewData, rms_limit
-from preshape.sensing.scan import FloatArray
 
 # Patches whose points come within this many grid spacings of each other are neighbours.
 _NEAR_PIXELS = 3.0

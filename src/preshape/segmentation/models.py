@@ -15,7 +15,7 @@ from typing import Literal, Protocol
 import numpy as np
 import scipy.linalg
 
-from preshape.sensing.scan import FloatArray
+from preshape.arrays import FloatArray
 
 Kind = Literal["plane", "sphere", "cylinder", "quadric"]
 

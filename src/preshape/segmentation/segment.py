@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from preshape.arrays import IntArray
 from preshape.errors import SegmentationError
 from preshape.segmentation.cloud import cloud_views
 from preshape.segmentation.features import Feature, build_feature, fingertip_opening, refit_group
@@ -14,7 +15,7 @@ from preshape.segmentation.growing import Patch, grow_view
 from preshape.segmentation.merging import merge_patches
 from preshape.segmentation.options import SegmentOptions
 from preshape.segmentation.view import ViewData, prepare_view
-from preshape.sensing.scan import IntArray, PointCloud, RangeScan, ScanSet
+from preshape.sensing.scan import PointCloud, RangeScan, ScanSet
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,7 +63,7 @@ def segment(
     for the thresholds and the noise model they are tied to.
 
     Args:
-        data: the views, in the world frame of DESIGN.md (table z = 0); an unorganised point
+        data: the views, in the world frame of docs/design.md (table z = 0); an unorganised point
             cloud is first resampled onto one virtual view per view id
             (:func:`range_views`), whose grids the label images then follow.
         options: thresholds; the defaults suit the laser striper at 256 levels.

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from preshape.arrays import BoolArray, FloatArray, IntArray
 from preshape.errors import SegmentationError
 from preshape.segmentation.curvature import (
     Curvature,
@@ -15,7 +16,7 @@ from preshape.segmentation.curvature import (
     smooth,
 )
 from preshape.segmentation.options import SegmentOptions
-from preshape.sensing.scan import BoolArray, FloatArray, IntArray, RangeScan
+from preshape.sensing.scan import RangeScan
 
 #: A data estimate of the depth noise this many times the modelled one replaces it.
 NOISIER = 1.5

@@ -19,10 +19,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from preshape.arrays import FloatArray, IntArray
 from preshape.errors import SensingError
 from preshape.files import MAX_ELEMENTS, check_count
 from preshape.sensing.normals import estimate_normals
-from preshape.sensing.scan import FloatArray, IntArray, PointCloud, check_coordinates
+from preshape.sensing.scan import PointCloud, check_coordinates
 
 PCD_ENCODINGS = ("ascii", "binary")
 _PCD_TYPES = {"F": "f", "I": "i", "U": "u"}

@@ -25,9 +25,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from preshape.arrays import FloatArray
 from preshape.errors import SensingError
 from preshape.files import MAX_ELEMENTS, check_count, read_json, read_npy
-from preshape.sensing.scan import FloatArray, Intrinsics, RangeScan, ScanSet, check_transform
+from preshape.sensing.scan import Intrinsics, RangeScan, ScanSet, check_transform
 
 _INTRINSICS = ("fx", "fy", "cx", "cy")
 #: Finest depth unit of a PNG (m): a micrometre.

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from preshape.arrays import FloatArray
 from preshape.errors import SensingError
 from preshape.sensing.grouping import first_per_cube
 from preshape.sensing.normals import DEFAULT_MAX_SLOPE, pixel_normals
-from preshape.sensing.scan import FloatArray, PointCloud, ScanSet
+from preshape.sensing.scan import PointCloud, ScanSet
 
 #: World height (m) at or below which range points are the table's.
 TABLE_HEIGHT = 1e-3

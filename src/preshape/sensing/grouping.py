@@ -10,10 +10,8 @@ entries of one key then come in their original order, as a stable sort leaves th
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
-IntArray = NDArray[np.int64]
-FloatArray = NDArray[np.float64]
+from preshape.arrays import FloatArray, IntArray
 
 _LIMIT = 2**62  # composite keys stay below this; beyond it the stable sort is used
 

@@ -18,8 +18,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
+from preshape.arrays import BoolArray, FloatArray, IntArray
 from preshape.errors import SensingError
-from preshape.sensing.scan import BoolArray, FloatArray, IntArray, RangeScan
+from preshape.sensing.scan import RangeScan
 
 #: Default steepest depth change between neighbours of one surface: tan(80 degrees) per pixel.
 DEFAULT_MAX_SLOPE = float(np.tan(np.radians(80.0)))

@@ -25,9 +25,9 @@ import trimesh
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
+from preshape.arrays import FloatArray, IntArray
 from preshape.errors import SensingError
 from preshape.sensing.resting import resting_pose
-from preshape.sensing.scan import FloatArray, IntArray
 
 SurfaceKind = Literal["plane", "sphere", "cylinder"]
 

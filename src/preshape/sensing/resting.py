@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from preshape.arrays import FloatArray
 from preshape.errors import SensingError
-from preshape.sensing.scan import FloatArray
 
 #: How far (m) a mesh's lowest point may be from z = 0 and still count as resting on the ground.
 GROUND_TOLERANCE = 1e-6

@@ -15,13 +15,10 @@ import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from preshape.arrays import BoolArray, FloatArray, IntArray
 from preshape.errors import PreshapeError, SensingError
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
-BoolArray = NDArray[np.bool_]
 
 #: Label of a pixel or point with no known surface (no return, or real data).
 NO_LABEL = -1

@@ -25,15 +25,13 @@ import numpy as np
 import trimesh
 from numpy.typing import ArrayLike
 
+from preshape.arrays import BoolArray, FloatArray, IntArray
 from preshape.errors import SensingError
 from preshape.sensing.objects import ProceduralObject
 from preshape.sensing.resting import place_on_ground
 from preshape.sensing.scan import (
     GROUND_LABEL,
     NO_LABEL,
-    BoolArray,
-    FloatArray,
-    IntArray,
     RangeScan,
     ScanSet,
     check_transform,

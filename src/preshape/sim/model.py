@@ -26,9 +26,9 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
+from preshape.arrays import FloatArray
 from preshape.errors import SimError
 from preshape.hand import Hand
-from preshape.hand.model import FloatArray
 
 #: Collision bits: hand geoms touch the object and the ground, not each other.
 _HAND_TYPE, _HAND_AFFINITY = "2", "1"

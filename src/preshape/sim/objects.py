@@ -23,9 +23,9 @@ import numpy as np
 import trimesh
 from scipy.spatial import QhullError
 
+from preshape.arrays import FloatArray
 from preshape.errors import SensingError, SimError
 from preshape.files import finite_number, read_json, shown
-from preshape.hand.model import FloatArray
 from preshape.sensing.readers import load_mesh
 from preshape.sensing.scenes import scene_names, scene_object
 
@@ -164,7 +164,17 @@ def read_manifest(folder: Path) -> list[ManifestEntry] | None:
     entries = data.get("objects") if isinstance(data, dict) else None
     if not isinstance(entries, list):
         raise SimError(f"{where} must be {_SHAPE}")
-    return [_entry(entry, folder, where, index) for index, entry in enumerate(entries)]
+    checked = [_entry(entry, folder, where, index) for index, entry in enumerate(entries)]
+    seen: dict[Path, int] = {}
+    for index, entry in enumerate(checked):
+        # Two entries of one mesh would give it two masses or collision meshes.
+        first = seen.setdefault(entry.mesh.resolve(), index)
+        if first != index:
+            raise SimError(
+                f"{where}: objects[{index}].mesh: {str(entry.mesh)!r} is objects[{first}]'s "
+                "mesh too; accepted: each mesh once"
+            )
+    return checked
 
 
 def _entry(value: object, folder: Path, where: str, index: int) -> ManifestEntry:

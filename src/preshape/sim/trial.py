@@ -1,4 +1,4 @@
-"""Executing a planned grasp in MuJoCo (DESIGN.md, "Verification in simulation").
+"""Executing a planned grasp in MuJoCo (docs/algorithm.md, "Verification in simulation").
 
 One trial: the wrist goes to the planned pose plus a wrist error (an offset in the palm frame,
 as the planner's error box is), the digits to the expanded preshape, and the trial fails at
@@ -32,9 +32,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from preshape.arrays import FloatArray
 from preshape.errors import SimError
-from preshape.hand import Hand, TrajectoryKind, hand_from_dict
-from preshape.hand.model import FloatArray
+from preshape.hand import ROLES, Hand, TrajectoryKind, hand_from_dict
 from preshape.planning.planfile import joint_values
 from preshape.sim.model import SimOptions, joint_name, model_xml
 from preshape.sim.objects import SimObject
@@ -46,7 +46,6 @@ _DIRECTION_VECTORS = np.array(
     [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float
 )
 _UP = np.array([0.0, 0.0, 1.0])
-_ROLES = ("thumb", "finger1", "finger2")
 
 
 @dataclass(frozen=True)
@@ -184,12 +183,12 @@ def make_simulation(hand: Hand, obj: SimObject, *, options: SimOptions | None = 
         ) from None
     names = [model.geom(i).name for i in range(model.ngeom)]
     roles = hand.role_indices
-    digit_role = {hand.digits[i].name: _ROLES.index(role) for role, i in roles.items()}
+    digit_role = {hand.digits[i].name: ROLES.index(role) for role, i in roles.items()}
     geom_role = np.full(model.ngeom, -1)
     for i, name in enumerate(names):
         digit = name.rsplit("_", 1)[0]
         if name == "palm":
-            geom_role[i] = len(_ROLES)
+            geom_role[i] = len(ROLES)
         elif digit in digit_role:
             geom_role[i] = digit_role[digit]
     object_geoms = np.array([name.startswith("object_") for name in names])
@@ -295,7 +294,7 @@ class _Run:
         self.qpos = np.array([joint.qposadr[0] for joint in driven])
         self.upper = hand.joints[driver].upper
         roles = hand.role_indices
-        self.digit_roles = np.array([_ROLES.index(r) for r in sorted(roles, key=roles.__getitem__)])
+        self.digit_roles = np.array([ROLES.index(r) for r in sorted(roles, key=roles.__getitem__)])
         self.table_geoms = (sim.geom_role < 0) & ~sim.object_geoms
         mujoco.mj_forward(m, d)
 
@@ -329,7 +328,7 @@ class _Run:
     def touching(self, *, ground: bool = False) -> tuple[str, ...]:
         """Roles whose digits touch the object (with ``ground``, the ground instead)."""
         (hits,) = self._hits(self.table_geoms if ground else self.sim.object_geoms)
-        return tuple(r for i, r in enumerate(_ROLES) if np.any(hits == i))
+        return tuple(r for i, r in enumerate(ROLES) if np.any(hits == i))
 
     def blocked(self) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
         """(n_digits,) bool each, in the hand's digit order: the digits touching the object,
@@ -467,7 +466,7 @@ def run_trial(
     )
     reason = ""
     if not held:
-        missed = [role for role in _ROLES if role not in digits]
+        missed = [role for role in ROLES if role not in digits]
         if missed:
             reason = f"digit missed: {', '.join(missed)}"
             # A palm low over a short face closes the tips onto the table first.

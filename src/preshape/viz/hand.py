@@ -13,9 +13,11 @@ from typing import Any
 
 import numpy as np
 
+from preshape.arrays import FloatArray
+from preshape.hand import Preshape
 from preshape.hand.kinematics import digit_frames, forward_kinematics
-from preshape.hand.model import FloatArray, Hand
-from preshape.hand.preshape import Preshape, PreshapeSolution, aperture_range, solve_preshape
+from preshape.hand.model import Hand
+from preshape.hand.preshape import PreshapeSolution, aperture_range, solve_preshape
 from preshape.hand.trajectory import TrajectoryKind, trajectory
 
 _DIGIT_COLOURS = ("#b2182b", "#2166ac", "#67a9cf")  # thumb, finger 1, finger 2

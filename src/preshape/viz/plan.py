@@ -29,16 +29,16 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
+from preshape.arrays import FloatArray
 from preshape.errors import PlanningError
 from preshape.hand.io import hand_from_dict
 from preshape.hand.kinematics import digit_frames, forward_kinematics, palm_to_world
-from preshape.hand.model import FloatArray, Hand
+from preshape.hand.model import Hand
 from preshape.hand.trajectory import TrajectoryKind, trajectory
 from preshape.planning.planfile import joint_values, rejection
 from preshape.sensing.fusion import TABLE_HEIGHT
 from preshape.sensing.scan import ScanSet
 
-ROLES = ("thumb", "finger1", "finger2")
 _ROLE_COLOURS = {"thumb": "#b2182b", "finger1": "#2166ac", "finger2": "#1b9e77"}
 _FEATURE_COLOURS = ("#e6ab02", "#66a61e", "#e7298a", "#7570b3", "#a6761d", "#1f78b4")
 _MAX_POINTS = 2500  # object points drawn per view: enough to read the shape, quick to render
