@@ -27,6 +27,7 @@ from preshape.cli.main import main
 from preshape.errors import PlanningError, SimError
 from preshape.hand import TrajectoryKind, forward_kinematics, load_hand
 from preshape.planning import PlanOptions, plan
+from preshape.planning.reasons import RejectionKind
 from preshape.sensing.fusion import fuse
 from preshape.sensing.objects import cuboid
 from preshape.sensing.striper import scan_object
@@ -100,8 +101,10 @@ def test_forced_trajectory_is_the_only_one_tried() -> None:
         result = plan(scans, task="precision", options=PlanOptions(trajectory=kind))
         assert all(g.strategy.trajectory.value == kind for g in result.grasps)
         other = "distal" if kind == "proximal" else "proximal"
-        notes = [n for g in result.grasps for k, n in g.trajectories.items() if k == other]
-        assert all("not tried" in n for n in notes)
+        notes = [g.trajectories[other] for g in result.grasps if other in g.trajectories]
+        assert all(
+            n.rejection is not None and n.rejection.kind is RejectionKind.NOT_TRIED for n in notes
+        )
     with pytest.raises(PlanningError, match="trajectory"):
         PlanOptions(trajectory="sideways")
 

@@ -18,6 +18,7 @@ from preshape.hand import (
     load_hand,
     palm_to_world,
     point_radii,
+    point_speeds,
     radial_offsets,
 )
 from preshape.hand.io import hand_from_dict, hand_to_dict
@@ -195,3 +196,13 @@ def test_point_radii_are_the_links_and_at_the_tip_the_larger_of_link_and_sphere(
         [0.008, 0.006, 0.008, 0.008],
     ]
     np.testing.assert_allclose(radii, expected)
+
+
+def test_point_speeds_bound_the_motion_of_every_point_of_a_digit() -> None:
+    hand = load_hand("paper")  # links of 45, 30 and 25 mm on every digit
+    np.testing.assert_allclose(point_speeds(hand, [1.0, 0.0, 0.0]), [0.1] * 3)
+    # DISTAL: β turns the last two links, γ = 2β/3 the last one.
+    np.testing.assert_allclose(
+        point_speeds(hand, [0.0, 1.0, 2.0 / 3.0]), [0.055 + 0.025 * 2 / 3] * 3
+    )
+    np.testing.assert_allclose(point_speeds(hand, [0.0, -1.0, 0.0]), [0.055] * 3)

@@ -3,7 +3,6 @@
 is rejected before the choice between the two, and a set that only the ground rule failed
 says how near it came."""
 
-import re
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
@@ -18,6 +17,7 @@ from preshape.planning.heights import lowest_plane
 from preshape.planning.obstacles import obstacles_from
 from preshape.planning.one_set import plan_set
 from preshape.planning.preshapes import preshape_table
+from preshape.planning.reasons import FailureKind, NoGrasp, NoteKind, RejectionKind
 from preshape.planning.retries import GroundMiss, RetriesFailed, nearer
 from preshape.planning.sets import PreparedFeature
 from preshape.sensing.objects import cuboid
@@ -78,35 +78,23 @@ def test_a_trajectory_whose_expanded_preshape_is_too_low_gives_way_to_the_other(
     assert planned.result.strategy.trajectory is TrajectoryKind.PROXIMAL
     assert _lowest(planned.result) == pytest.approx(proximal, abs=1e-6)
     note = planned.result.trajectories["distal"]
-    assert note.startswith("rejected: ")
-    assert (
-        f"its expanded preshape clears the ground by {distal * 1e3:.1f} mm, less than the "
-        f"{between * 1e3:.1f} mm" in note
-    )
+    assert note.kind is NoteKind.REJECTED
+    assert note.rejection is not None
+    assert note.rejection.kind is RejectionKind.GROUND
+    assert note.rejection.numbers["ground_gap"] == pytest.approx(distal, abs=1e-6)
+    assert note.rejection.numbers["ground"] == between
     assert planned.ground_gap == pytest.approx(distal, abs=2e-4)
     # Above both: no grasp, and the higher of the two is the one reported.
     above = proximal + 1e-3
     failed = plan_set(gset, context, within=within, ground=above)
-    assert isinstance(failed.result, str)
-    assert failed.result.count("its expanded preshape clears the ground by") == 2
+    assert isinstance(failed.result, NoGrasp)
+    assert failed.result.kind is FailureKind.NO_TRAJECTORY
+    assert [r.kind for r in failed.result.rejected.values()] == [RejectionKind.GROUND] * 2
     assert failed.ground_gap == pytest.approx(proximal, abs=2e-4)
     # Below both: the paper's choice, the shorter closure.
     below = plan_set(gset, context, within=within, ground=distal - 1e-3).result
     assert isinstance(below, Grasp)
     assert below.strategy.trajectory is TrajectoryKind.DISTAL
-
-
-def _noted(reason: str) -> tuple[float, float, float]:
-    """The expanded preshape's gap to the ground, the aperture plane's height and the gap
-    needed (m) that a failure's ground note gives."""
-    found = re.search(
-        r"at most ([\d.]+) mm above the ground \(the aperture plane at ([\d.]+) mm\), where "
-        r"it needs ([\d.]+) mm",
-        reason,
-    )
-    assert found is not None, reason
-    gap, plane, need = (float(v) * 1e-3 for v in found.groups())
-    return gap, plane, need
 
 
 @pytest.mark.parametrize(("error_z", "need"), [(0.01, 0.012), (0.012, 0.014)])
@@ -122,15 +110,15 @@ def test_a_low_box_that_only_the_ground_rule_rejects_says_how_near_it_came(
     error = (0.01, 0.01, error_z)
     result = plan_features(features, task="precision", wrist_error=error, options=options)
     assert not result.grasps
-    noted = [f for f in result.failures if "above the ground (the aperture plane" in f.reason]
+    noted = [(f, f.why.ground) for f in result.failures if f.why.ground is not None]
     assert noted
     lowest = lowest_plane(PAPER, ground_z=0.0, options=options)
     scene = obstacles_from(features, voxel=options.voxel, ground_z=0.0, adopt=options.adopt)
     table = preshape_table(PAPER, Preshape.PRECISION, grid=101)
     by_id = {f.id: PreparedFeature(f) for f in features}
     context = PlanContext(by_id, table, scene, error, options)
-    for failure in noted:
-        gap, plane, needed = _noted(failure.reason)
+    for failure, ground in noted:
+        gap, plane, needed = ground.gap, ground.height, ground.need
         assert needed == pytest.approx(need, abs=1e-6)
         # The expansion itself keeps the ground clearance.
         assert gap >= options.ground_clearance - 1e-4

@@ -15,7 +15,16 @@ import trimesh
 
 from preshape import plan
 from preshape.hand import Preshape, TrajectoryKind, digit_frames, forward_kinematics
-from preshape.planning import Grasp, Plan, PlanOptions, plan_to_dict, validate_plan
+from preshape.planning import (
+    FailureKind,
+    Grasp,
+    NoteKind,
+    Plan,
+    PlanOptions,
+    RejectionKind,
+    plan_to_dict,
+    validate_plan,
+)
 from preshape.sensing.scenes import scene_object
 
 TASKS = ("precision", "lateral", "manipulation")
@@ -48,12 +57,16 @@ def test_cuboid_strategies_are_the_papers(task: str, strategy: str) -> None:
 def test_cuboid_lateral_records_why_proximal_lost() -> None:
     grasp = _best("cuboid", "lateral")
     proximal, distal = grasp.trajectories["proximal"], grasp.trajectories["distal"]
-    assert distal.startswith("chosen")
-    assert proximal.startswith("rejected")
-    assert "smaller than distal's" in proximal
-    assert "proximal joint" in proximal
-    assert "near its limit" in proximal
-    assert "wrist error" in proximal
+    assert distal.kind is NoteKind.CHOSEN
+    assert proximal.kind is NoteKind.REJECTED
+    assert proximal.chosen == (TrajectoryKind.DISTAL, distal.closure)
+    assert proximal.closure < distal.closure
+    assert proximal.rejection is not None
+    assert proximal.rejection.kind is RejectionKind.NO_OPENING
+    assert proximal.rejection.numbers["joint"] == "proximal"
+    # Opened as far as the joint goes, it leaves less than the wrist error needs.
+    numbers = proximal.rejection.numbers
+    assert numbers["clearance"] < numbers["need"]
 
 
 def test_small_cuboid_needs_abduction_for_both_fingers_on_one_face() -> None:
@@ -65,7 +78,8 @@ def test_small_cuboid_needs_abduction_for_both_fingers_on_one_face() -> None:
     held = plan("small-cuboid", task="manipulation", options=PlanOptions(fixed_abduction=0.0))
     assert not held
     assert held.failures
-    assert all("abduction held at 0.0 deg" in f.reason for f in held.failures)
+    assert all(f.kind is FailureKind.NO_APERTURE_HELD for f in held.failures)
+    assert all(f.why.numbers["abduction"] == 0.0 for f in held.failures)
 
 
 def test_sphere_is_grasped_laterally_about_its_centre_with_normal_contacts() -> None:
@@ -92,8 +106,10 @@ def test_complex_object_fingers_on_different_features_and_distal_misses() -> Non
     assert grasp.strategy.name == "Manipulation-Proximal"
     s = grasp.grasping_set
     assert len({s.thumb, s.finger1, s.finger2}) == 3
-    assert grasp.trajectories["distal"].startswith("rejected")
-    assert "without meeting" in grasp.trajectories["distal"]
+    distal = grasp.trajectories["distal"]
+    assert distal.kind is NoteKind.REJECTED
+    assert distal.rejection is not None
+    assert distal.rejection.kind is RejectionKind.ERRED_MISS
     assert math.isfinite(grasp.quality.min_friction)
     assert grasp.quality.min_friction >= 0.0
 

@@ -26,7 +26,7 @@ from preshape.planning import (
     write_plan,
     write_plan_data,
 )
-from preshape.planning.planner import HOOK_REASON
+from preshape.planning.reasons import FailureKind
 from preshape.sensing.fusion import fuse
 from preshape.sensing.objects import cuboid
 from preshape.sensing.scan import PointCloud
@@ -99,7 +99,7 @@ def test_hook_is_reported_as_not_planned_for_every_set(exact: Exact) -> None:
     result = plan_features(exact(cuboid((0.04, 0.06, 0.04))), task="hook")
     assert not result
     assert result.failures
-    assert all(f.reason == HOOK_REASON for f in result.failures)
+    assert all(f.kind is FailureKind.NOT_PLANNED for f in result.failures)
     assert "HOOK" in result.reason
 
 

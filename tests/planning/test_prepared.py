@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from preshape.hand import Preshape, load_hand
 from preshape.planning import PlanOptions, candidate_sets
-from preshape.planning.fitting import fit_preshape
+from preshape.planning.fitting import FitFailure, fit_preshape
 from preshape.planning.heights import choose_height, height_range
 from preshape.planning.obstacles import obstacles_from
 from preshape.planning.preshapes import preshape_table
@@ -111,15 +111,15 @@ def test_sets_heights_and_fits_are_the_same_for_prepared_features(
             fit_preshape(gset, by_id, table, scene, options=OPTIONS)
             for by_id in (raw_by_id, ready_by_id)
         ]
-        assert fits[0].feasible == fits[1].feasible
-        assert fits[0].reason == fits[1].reason
+        assert type(fits[0]) is type(fits[1])
+        if isinstance(fits[0], FitFailure):
+            assert fits[0].why == fits[1].why
+            assert np.array_equal(fits[0].height, fits[1].height, equal_nan=True)
+            continue
         for name in ("height", "radial_offset", "abduction"):
-            assert getattr(fits[0], name) == getattr(fits[1], name) or (
-                math.isnan(getattr(fits[0], name)) and math.isnan(getattr(fits[1], name))
-            )
-        if fits[0]:
-            for name in ("T_world_palm", "joints", "projected", "contacts", "angles"):
-                assert np.array_equal(getattr(fits[0], name), getattr(fits[1], name))
+            assert getattr(fits[0], name) == getattr(fits[1], name)
+        for name in ("T_world_palm", "joints", "projected", "contacts", "angles"):
+            assert np.array_equal(getattr(fits[0], name), getattr(fits[1], name))
 
 
 def test_the_hands_derived_arrays_are_kept_and_read_only() -> None:

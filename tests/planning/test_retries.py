@@ -12,7 +12,14 @@ import pytest
 from preshape import plan
 from preshape.errors import PlanningError
 from preshape.hand import Preshape, load_hand
-from preshape.planning import GraspingSet, PlanOptions, plan_features
+from preshape.planning import (
+    Failure,
+    FailureKind,
+    GraspingSet,
+    PlanOptions,
+    RejectionKind,
+    plan_features,
+)
 from preshape.planning.fitting import fit_preshape
 from preshape.planning.heights import choose_height, height_range
 from preshape.planning.obstacles import obstacles_from
@@ -25,6 +32,11 @@ from preshape.sensing.striper import scan_object
 PAPER = load_hand("paper")
 Exact = Callable[..., list[Any]]
 NONE = PlanOptions(other_heights=0, other_abductions=0)
+
+
+def _erred(failure: Failure) -> bool:
+    """Whether a trajectory of ``failure`` was rejected under a corner of the wrist error."""
+    return any(r.kind is RejectionKind.ERRED_MISS for r in failure.why.rejected.values())
 
 
 def test_nearest_first_orders_by_distance_from_the_first_value() -> None:
@@ -44,15 +56,18 @@ def test_a_sphere_seen_whole_only_above_its_centre_is_grasped_higher(exact: Exac
     assert not first.grasps
     step4 = choose_height(features, 0, *height_range(features, PAPER, options=NONE), options=NONE)
     assert step4 == pytest.approx(centre[2], abs=1.5e-3)
-    assert f"at the aperture plane height {step4 * 1e3:.1f} mm" in first.failures[0].reason
+    assert first.failures[0].kind is FailureKind.NO_APERTURE
+    assert first.failures[0].why.numbers["height"] == step4
     heights_only = PlanOptions(other_abductions=0)
     result = plan_features(features, task="lateral", options=heights_only)
     assert len(result.grasps) == 1
     grasp = result.grasps[0]
     assert grasp.aperture_plane_z > centre[2] + 0.01
-    note = grasp.trajectories[grasp.strategy.trajectory.value]
-    assert f"step 4's aperture plane at {step4 * 1e3:.1f} mm" in note
-    assert first.failures[0].reason in note
+    retried = grasp.trajectories[grasp.strategy.trajectory.value].retried
+    assert retried is not None
+    assert retried.thumb_at is None
+    assert retried.height == step4
+    assert retried.first == first.failures[0].why
     # The digits meet the sphere where the plane cuts it.
     for contact in grasp.contacts:
         assert np.linalg.norm(contact.point - centre) == pytest.approx(0.03, abs=1.5e-3)
@@ -68,11 +83,12 @@ def test_fingers_beside_a_face_under_error_are_abducted_onto_it(exact: Exact) ->
     abductions_only = PlanOptions(other_heights=0)
     result = plan_features(features, task="manipulation", options=abductions_only)
     assert result.grasps
-    firsts = {f.grasping_set: f.reason for f in first.failures}
+    firsts = {f.grasping_set: f.why for f in first.failures}
     for grasp in result.grasps:
         assert grasp.joints["preshape"].abduction >= math.radians(10.0)
-        note = grasp.trajectories[grasp.strategy.trajectory.value]
-        assert firsts[grasp.grasping_set] in note
+        retried = grasp.trajectories[grasp.strategy.trajectory.value].retried
+        assert retried is not None
+        assert retried.first == firsts[grasp.grasping_set]
 
 
 def test_a_held_abduction_is_not_varied(exact: Exact) -> None:
@@ -80,7 +96,7 @@ def test_a_held_abduction_is_not_varied(exact: Exact) -> None:
     held = PlanOptions(fixed_abduction=0.05, other_heights=0)
     result = plan_features(features, task="manipulation", options=held)
     assert not result.grasps
-    assert all("under a wrist error" in f.reason for f in result.failures)
+    assert all(_erred(f) for f in result.failures)
 
 
 def test_retried_heights_are_where_the_cut_curves_oppose(exact: Exact) -> None:
@@ -130,8 +146,9 @@ def test_a_low_step_falls_back_to_the_middle_of_its_sides() -> None:
     result = plan(scan_object(step.transformed(turn)), task="precision", wrist_error=0.01)
     best = result.best
     assert best is not None
-    note = best.trajectories[best.strategy.trajectory.value]
-    first = float(note.split("step 4's aperture plane at ")[1].split(" mm")[0]) * 1e-3
+    retried = best.trajectories[best.strategy.trajectory.value].retried
+    assert retried is not None
+    first = retried.height
     assert first >= 0.0175  # the top of the sides' range
     assert best.aperture_plane_z < first - 0.003  # nearer the middle
     assert best.joints["preshape"].abduction > math.radians(20)
@@ -179,24 +196,25 @@ def test_a_wedge_is_grasped_with_the_thumb_off_step_5s_contacts(exact: Exact) ->
     central = PlanOptions(other_heights=0, other_abductions=0, other_thumb_contacts=0)
     first = plan_features(features, task="precision", options=central)
     assert not first.grasps
-    assert any("under a wrist error" in f.reason for f in first.failures)
+    assert any(_erred(f) for f in first.failures)
     result = plan_features(
         features, task="precision", options=replace(central, other_thumb_contacts=5)
     )
     grasp = result.best
     assert grasp is not None
-    failed = {f.grasping_set: f.reason for f in first.failures}
-    note = grasp.trajectories[grasp.strategy.trajectory.value]
-    assert "of the way along its cut curve" in note
-    assert failed[grasp.grasping_set] in note
-    step4 = float(note.split("step 4's aperture plane at ")[1].split(" mm")[0]) * 1e-3
+    failed = {f.grasping_set: f.why for f in first.failures}
+    retried = grasp.trajectories[grasp.strategy.trajectory.value].retried
+    assert retried is not None
+    assert retried.thumb_at is not None
+    assert retried.first == failed[grasp.grasping_set]
+    step4 = retried.height
     assert grasp.aperture_plane_z == pytest.approx(step4, abs=0.5 * central.height_step + 1e-4)
     # The note gives the height the thumb's grasp was found at and only what was tried:
     # these options try no other heights or abductions.
-    assert f"the aperture plane at {grasp.aperture_plane_z * 1e3:.1f} mm:" in note
-    assert "other heights" not in note
-    assert "abductions" not in note
-    assert "step 4 without the wrist's vertical error" in note
+    assert retried.plane == grasp.aperture_plane_z
+    assert retried.other_heights == 0
+    assert not retried.abductions
+    assert retried.vertical
     # The thumb is off the middle of the slope (y = 0), on the slope's plane.
     slope = next(f for f in features if f.id == grasp.grasping_set.thumb)
     thumb = next(c for c in grasp.contacts if c.digit == "thumb")

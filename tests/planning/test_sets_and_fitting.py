@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 
 from preshape.errors import PlanningError
 from preshape.hand import Preshape, forward_kinematics, load_hand, solve_preshape, task_deviation
-from preshape.planning import GraspingSet, PlanOptions, candidate_sets
-from preshape.planning.fitting import fit_preshape
+from preshape.planning import FailureKind, GraspingSet, PlanOptions, candidate_sets
+from preshape.planning.fitting import Fit, FitFailure, fit_preshape
 from preshape.planning.heights import choose_height, support_height
 from preshape.planning.obstacles import obstacles_from
 from preshape.planning.preshapes import preshape_table, radial_offset
@@ -161,9 +161,7 @@ def test_fitting_parallel_faces_puts_the_tips_on_them(exact: Exact) -> None:
         obstacles_from(features, voxel=OPTIONS.voxel),
         options=OPTIONS,
     )
-    assert fit, fit.reason
-    assert fit.T_world_palm is not None
-    assert fit.joints is not None
+    assert isinstance(fit, Fit), fit.reason
     assert fit.projected is not None
     # Step 5: the palm's +x is the thumb's push, the reverse of the -x face's normal.
     np.testing.assert_allclose(fit.T_world_palm[:3, 0], [1.0, 0.0, 0.0], atol=1e-9)
@@ -189,8 +187,9 @@ def test_without_abduction_the_fingers_miss_a_narrow_face(exact: Exact) -> None:
         obstacles_from(features, voxel=held.voxel),
         options=held,
     )
-    assert not fit
-    assert "abduction held at 0.0 deg" in fit.reason
+    assert isinstance(fit, FitFailure)
+    assert fit.why.kind is FailureKind.NO_APERTURE_HELD
+    assert fit.why.numbers["abduction"] == 0.0
 
 
 def _height_by_every_point(

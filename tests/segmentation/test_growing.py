@@ -5,7 +5,7 @@ import pytest
 from scipy import ndimage
 
 from preshape.segmentation import SegmentOptions
-from preshape.segmentation.growing import _core, _Grower, _touching_in_boxes
+from preshape.segmentation.growing import Grower, seed_core, touching_in_boxes
 from preshape.segmentation.models import Plane, fit_plane
 from preshape.segmentation.view import prepare_view
 from preshape.sensing.objects import cuboid
@@ -15,7 +15,7 @@ _FOUR = ndimage.generate_binary_structure(2, 1)
 
 
 def _claim_whole_grid(
-    grower: _Grower, surface: Plane, region: np.ndarray, free: np.ndarray
+    grower: Grower, surface: Plane, region: np.ndarray, free: np.ndarray
 ) -> np.ndarray:
     """The claim worked out over every free pixel of the grid at once."""
     view, options = grower.view, grower.options
@@ -38,7 +38,7 @@ def test_a_claim_from_a_small_seed_reaches_as_far_as_the_whole_grid_one(seed_sid
     box = cuboid((0.07, 0.05, 0.03))
     up = next(s.id for s in box.surfaces if s.params["normal"][2] > 0.5)
     view = prepare_view(scan_object(box, noise=1.0).views[0], options)
-    grower = _Grower(view, options)
+    grower = Grower(view, options)
     assert view.scan.labels is not None
     top = view.scan.labels[view.window] == up
     assert top.sum() > 1000
@@ -65,7 +65,7 @@ def test_the_core_is_found_as_over_the_whole_grid() -> None:
         r, c = np.unravel_index(int(np.argmax(depth)), region.shape)
         rows, cols = np.ogrid[:30, :40]
         expected = region & ((rows - r) ** 2 + (cols - c) ** 2 <= 4.0**2)
-        np.testing.assert_array_equal(_core(region, radius=4.0), expected)
+        np.testing.assert_array_equal(seed_core(region, radius=4.0), expected)
 
 
 def test_components_found_in_widening_boxes_equal_the_whole_grid_ones() -> None:
@@ -77,5 +77,5 @@ def test_components_found_in_widening_boxes_equal_the_whole_grid_ones() -> None:
         region[r, c] = candidates[r, c] = True
         lab, _ = ndimage.label(candidates, structure=_FOUR)
         expected = lab == lab[r, c]
-        found = _touching_in_boxes(region, lambda b, m=candidates: m[b[0] : b[1], b[2] : b[3]])
+        found = touching_in_boxes(region, lambda b, m=candidates: m[b[0] : b[1], b[2] : b[3]])
         np.testing.assert_array_equal(found, expected)

@@ -8,13 +8,13 @@ and four PNG plots.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 from typing import Any
 
 from preshape.cli.hand import add_wrist_error_argument
 from preshape.errors import SimError
+from preshape.planning.wrist_error import parse_wrist_error
 
 
 def register(subparsers: Any) -> None:
@@ -84,8 +84,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.trials < 0:
         raise SimError(f"--trials: expected a count >= 0, got {args.trials}")
-    if not (math.isfinite(args.wrist_error) and 0.0 <= args.wrist_error <= 0.1):
-        raise SimError(f"--wrist-error: expected metres in [0, 0.1], got {args.wrist_error}")
+    parse_wrist_error(args.wrist_error, name="--wrist-error", error=SimError)
     if args.limit is not None and args.limit < 0:
         raise SimError(f"--limit: expected a count >= 0, got {args.limit}")
     for task in args.tasks:

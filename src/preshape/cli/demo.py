@@ -29,7 +29,8 @@ from preshape.cli.plan import (
 )
 from preshape.hand import digit_frames, load_hand
 from preshape.planning import PLANNED_TASKS
-from preshape.planning.planfile import rejection
+from preshape.planning.planfile import note_kind
+from preshape.planning.reasons import NoteKind
 from preshape.sensing.scenes import scene_names
 from preshape.viz.plan import format_deviation, plan_hand, range_figure
 
@@ -90,7 +91,9 @@ def _rejected(trajectory: str) -> Check:
 
     def check(plan: Mapping[str, Any], best: Mapping[str, Any]) -> list[str]:
         return (
-            [] if rejection(best, trajectory) else [f"no record of {trajectory.upper()} rejected"]
+            []
+            if note_kind(best, trajectory) is NoteKind.REJECTED
+            else [f"no record of {trajectory.upper()} rejected"]
         )
 
     return check

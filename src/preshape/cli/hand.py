@@ -24,6 +24,7 @@ from preshape.hand import (
     load_hand,
     solve_preshape,
 )
+from preshape.planning.wrist_error import MAX_WRIST_ERROR
 
 
 def add_hand_argument(parser: argparse.ArgumentParser) -> None:
@@ -44,7 +45,7 @@ def add_wrist_error_argument(parser: argparse.ArgumentParser) -> None:
         default=0.01,
         metavar="METRES",
         help="wrist positioning error: half-width of the error box in x, y and z of the palm "
-        "frame (default 0.01)",
+        f"frame, at most {MAX_WRIST_ERROR} (default 0.01)",
     )
 
 

@@ -16,6 +16,7 @@ from typing import Any
 
 from preshape.cli.hand import add_wrist_error_argument
 from preshape.errors import PlanningError, SimError
+from preshape.planning.wrist_error import parse_wrist_error
 
 
 def register(subparsers: Any) -> None:
@@ -46,8 +47,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``preshape verify`` and return the exit code."""
     if args.trials < 0:
         raise SimError(f"--trials: expected a count >= 0, got {args.trials}")
-    if not (math.isfinite(args.wrist_error) and 0.0 <= args.wrist_error <= 0.1):
-        raise SimError(f"--wrist-error: expected metres in [0, 0.1], got {args.wrist_error}")
+    parse_wrist_error(args.wrist_error, name="--wrist-error", error=SimError)
     # Headless offscreen rendering; must be chosen before MuJoCo is imported.
     os.environ.setdefault("MUJOCO_GL", "egl")
     import numpy as np

@@ -19,6 +19,7 @@ from preshape.hand.kinematics import (
     link_capsules,
     palm_to_world,
     point_radii,
+    point_speeds,
     radial_offsets,
 )
 from preshape.hand.model import ROLES, Abduction, Coupling, Digit, Hand, Joint, Link
@@ -76,6 +77,7 @@ __all__ = [
     "palm_to_world",
     "parse_strategy",
     "point_radii",
+    "point_speeds",
     "preshape_feasible",
     "radial_offsets",
     "solve_preshape",

@@ -141,6 +141,15 @@ def link_capsules(hand: Hand, joints: ArrayLike, abduction: ArrayLike) -> Capsul
     )
 
 
+def point_speeds(hand: Hand, rates: ArrayLike) -> FloatArray:
+    """(D,) m per radian: how fast any point of each digit can move as a trajectory with joint
+    ``rates`` (n_joints,) rad/rad advances. Joint j turns every point beyond it about itself, so
+    a point moves by at most sum_j |rate_j| times the digit's length beyond joint j."""
+    beyond = np.cumsum(hand.link_lengths[:, ::-1], axis=1)[:, ::-1]  # (D, J)
+    speeds: FloatArray = beyond @ np.abs(np.asarray(rates, dtype=np.float64))
+    return speeds
+
+
 def point_radii(hand: Hand) -> FloatArray:
     """``(n_digits, n_joints + 1)`` m, how far the hand's surface reaches about each point of
     :func:`forward_kinematics`: a joint's link's radius, and at the tip the larger of the

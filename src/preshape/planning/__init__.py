@@ -20,6 +20,7 @@ object as the collision checks see it), ``sets`` (candidate grasping sets), ``pl
 opened clear), ``first_contacts`` (the digits closed), ``digit_planes`` (the digits' planes
 those are computed in) and ``clearance`` (gaps of digits and palm), ``retries`` (the sets
 no first try grasped, tried again), ``ranking``, ``result`` (the plan's values),
+``reasons`` (the notes on trajectories and the reasons of failures, as values),
 ``planfile`` (the plan file), ``planschema`` (its validation) and ``options``.
 """
 
@@ -34,6 +35,14 @@ from preshape.planning.planfile import (
 )
 from preshape.planning.planner import PLANNED_TASKS, hand_span, plan, plan_features
 from preshape.planning.planschema import SCHEMA, validate_plan
+from preshape.planning.reasons import (
+    FailureKind,
+    NoGrasp,
+    NoteKind,
+    Rejection,
+    RejectionKind,
+    TrajectoryNote,
+)
 from preshape.planning.result import (
     Closure,
     Contact,
@@ -54,16 +63,22 @@ __all__ = [
     "Closure",
     "Contact",
     "Failure",
+    "FailureKind",
     "FeatureLike",
     "Grasp",
     "GraspingSet",
     "JointState",
     "Leeway",
+    "NoGrasp",
+    "NoteKind",
     "Plan",
     "PlanInput",
     "PlanOptions",
     "Prepared",
     "Quality",
+    "Rejection",
+    "RejectionKind",
+    "TrajectoryNote",
     "candidate_sets",
     "hand_span",
     "joint_values",

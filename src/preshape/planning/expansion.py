@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from preshape.arrays import FloatArray
-from preshape.hand import Hand
+from preshape.hand import Hand, point_speeds
 from preshape.planning.clearance import clearance_at
 from preshape.planning.fitting import Fit
 from preshape.planning.obstacles import Obstacles
@@ -83,20 +83,17 @@ def open_preshape(
     """The least opening of ``fit``'s preshape along a trajectory of ``rates`` (J,) that
     clears the ``obstacles`` by ``need`` (m) and the ground by ``ground_clearance`` (m), on a
     coarse grid up to the joint limits and then on a fine one in the step before it."""
-    assert fit.joints is not None  # a feasible fit has its joints and pose
-    assert fit.T_world_palm is not None
     q0 = fit.joints
     moving = rates > 0
     open_max = float(np.min((q0[0, moving] - hand.lower[moving]) / rates[moving]))
     open_max = max(open_max, 0.0)
-    beyond = np.cumsum(hand.link_lengths[:, ::-1], axis=1)[:, ::-1]  # (D, J)
     openings = _Openings(
         joints=q0,
         rates=rates,
         gaps_of=clearance_at(hand, fit.abduction, fit.T_world_palm, obstacles, reach=need + 1e-3),
         need=need,
         ground_clearance=ground_clearance,
-        speed=float(np.max(beyond @ np.abs(rates))),
+        speed=float(np.max(point_speeds(hand, rates))),
     )
     amounts = np.linspace(0.0, open_max, _OPEN_SAMPLES)
     first, obj, ground = _first_clear(openings, amounts)

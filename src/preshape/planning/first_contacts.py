@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from preshape.arrays import BoolArray, FloatArray, IntArray
-from preshape.hand import Hand, Trajectory, digit_frames
+from preshape.hand import Hand, Trajectory, digit_frames, point_speeds
 from preshape.planning.digit_planes import (
     Slabs,
     least_along_last,
@@ -138,10 +138,9 @@ class _Closing:
 
     @cached_property
     def rate(self) -> FloatArray:
-        """(G,) m per radian of λ: a point of a digit moves by at most sum_j |dq_j| times its
-        distance from joint j, so by at most this much as λ changes by one radian."""
-        beyond = np.cumsum(self.hand.link_lengths[:, ::-1], axis=1)[:, ::-1]  # (D, J)
-        rate: FloatArray = np.tile(beyond @ np.abs(self.trajectory.rates), len(self.poses))
+        """(G,) m per radian of λ: how far at most a point of each digit of each pose moves
+        as λ changes by one radian (:func:`~preshape.hand.point_speeds`)."""
+        rate: FloatArray = np.tile(point_speeds(self.hand, self.trajectory.rates), len(self.poses))
         return rate
 
     def gaps_at(self, values: FloatArray, entries: Slabs) -> tuple[FloatArray, FloatArray]:

@@ -31,6 +31,7 @@ from preshape.planning.heights import (
 from preshape.planning.obstacles import Obstacles
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable, radial_offset
+from preshape.planning.reasons import FailureKind, NoGrasp, Number
 from preshape.planning.sets import FeatureLike, GraspingSet
 from preshape.planning.wrist_error import NO_ERROR
 
@@ -39,30 +40,41 @@ _DOWN = np.array([0.0, 0.0, -1.0])
 
 @dataclass(frozen=True, eq=False)
 class Fit:
-    """A fitted task preshape and wrist pose for one grasping set, or why there is none.
+    """A fitted task preshape and wrist pose for one grasping set.
 
     ``T_world_palm`` (4, 4); ``joints`` (n_digits, n_joints) radians, all digits alike;
     ``abduction`` radians; ``height`` the aperture plane's z (m); ``radial_offset`` (m);
     ``projected`` (3,) metres, the projected closure distance of thumb, finger 1, finger 2;
     ``contacts`` (3, 3) metres, where their closure lines meet their features (the surface
     points); ``angles`` (3,) radians between each projected closure and its contact's
-    inward normal. Falsy with NaN arrays and a ``reason`` when the set cannot be fitted; such
-    a fit's ``height`` is the one step 4 chose first (NaN when it chose none).
+    inward normal.
     """
 
-    feasible: bool
-    reason: str
+    height: float
+    radial_offset: float
+    abduction: float
+    T_world_palm: FloatArray
+    joints: FloatArray
+    projected: FloatArray
+    contacts: FloatArray
+    angles: FloatArray
+
+
+@dataclass(frozen=True)
+class FitFailure:
+    """Why a grasping set cannot be fitted (``why``); falsy. ``height`` is the aperture
+    plane's z (m) step 4 chose first (NaN when it chose none)."""
+
+    why: NoGrasp
     height: float = math.nan
-    radial_offset: float = math.nan
-    abduction: float = math.nan
-    T_world_palm: FloatArray | None = None
-    joints: FloatArray | None = None
-    projected: FloatArray | None = None
-    contacts: FloatArray | None = None
-    angles: FloatArray | None = None
 
     def __bool__(self) -> bool:
-        return self.feasible
+        return False
+
+    @property
+    def reason(self) -> str:
+        """The reason as a sentence."""
+        return self.why.sentence
 
 
 def fit_preshape(
@@ -75,7 +87,7 @@ def fit_preshape(
     within: tuple[float, float] | None = None,
     wrist_error: tuple[float, float, float] = NO_ERROR,
     thumb_at: float | None = None,
-) -> Fit:
+) -> Fit | FitFailure:
     """Steps 2-7 for ``gset``: the aperture plane, wrist pose and preshape joints of
     ``table``'s task and hand.
 
@@ -95,11 +107,8 @@ def fit_preshape(
     low, high = height_range(members, hand, options=options, ground_z=obstacles.ground_z)
     names = ", ".join(str(i) for i in dict.fromkeys(gset.ids))
     if low > high:
-        return Fit(
-            False,
-            f"no horizontal plane cuts features {names} with the tips above the ground "
-            f"(their common heights end at {high * 1e3:.1f} mm, the tips need "
-            f"{low * 1e3:.1f} mm)",
+        return FitFailure(
+            NoGrasp(FailureKind.NO_PLANE, {"features": names, "high": high, "low": low})
         )
     above = -math.inf
     if within is not None:
@@ -112,39 +121,29 @@ def fit_preshape(
     for _ in range(3):
         height = choose_height(members, 0, floor, high, options=options, above=above)
         if height is None:
-            return Fit(
-                False,
-                f"no height between {floor * 1e3:.1f} and {high * 1e3:.1f} mm cuts every "
-                f"feature of {names} in {MIN_CUT_POINTS} or more points",
-                height=first,
-            )
+            numbers: dict[str, Number] = {
+                "low": floor,
+                "high": high,
+                "features": names,
+                "points": MIN_CUT_POINTS,
+            }
+            return FitFailure(NoGrasp(FailureKind.NO_CUT_HEIGHT, numbers), height=first)
         if math.isnan(first):
             first = height
         fit = _fit_at(gset, features, table, height, options=options, thumb_at=thumb_at)
-        if not fit:
+        if isinstance(fit, FitFailure):
             return replace(fit, height=first)
-        assert fit.T_world_palm is not None  # a feasible fit carries its pose
         gap = palm_gap(hand, fit.abduction, fit.T_world_palm, obstacles)
         need = float(hand.link_radii.max()) + options.palm_clearance
         if gap >= need:
             return fit
         floor = height + (need - gap) + 1e-4
         if floor > high:
-            return Fit(
-                False,
-                f"the palm would meet the object: the preshape's tips reach only "
-                f"{_depth(fit) * 1e3:.1f} mm below the palm, and the aperture plane cannot "
-                f"rise the {(need - gap) * 1e3:.1f} mm more it needs above "
-                f"{height * 1e3:.1f} mm",
-                height=first,
-            )
-    return Fit(False, "the palm meets the object at every height tried", height=first)
-
-
-def _depth(fit: Fit) -> float:
-    """How far (m) the feasible ``fit``'s tips reach below its palm."""
-    assert fit.T_world_palm is not None
-    return float(fit.T_world_palm[2, 3] - fit.height)
+            # The tips' depth below the palm.
+            depth = float(fit.T_world_palm[2, 3] - fit.height)
+            numbers = {"depth": depth, "rise": need - gap, "height": height}
+            return FitFailure(NoGrasp(FailureKind.PALM_BLOCKED, numbers), height=first)
+    return FitFailure(NoGrasp(FailureKind.PALM_EVERY_HEIGHT), height=first)
 
 
 def _fit_at(
@@ -155,20 +154,22 @@ def _fit_at(
     *,
     options: PlanOptions,
     thumb_at: float | None = None,
-) -> Fit:
+) -> Fit | FitFailure:
     """Steps 5-7 for ``gset`` with the aperture plane at ``height`` (m)."""
     hand = table.hand
     cuts = cut_curves(gset, features, hand, height, options)
     for role, cut, fid in zip(ROLES, cuts, gset.ids, strict=True):
         if len(cut.centres) < MIN_CUT_POINTS:
-            return Fit(
-                False,
-                f"the aperture plane at {height * 1e3:.1f} mm cuts feature {fid} ({role}) in "
-                f"fewer than {MIN_CUT_POINTS} points with normals near the plane",
-            )
+            numbers: dict[str, Number] = {
+                "height": height,
+                "feature": fid,
+                "role": role,
+                "points": MIN_CUT_POINTS,
+            }
+            return FitFailure(NoGrasp(FailureKind.FEW_CUT_POINTS, numbers))
     aperture = fit_aperture(cuts, table, options=options, thumb_at=thumb_at)
     if aperture is None:
-        return Fit(False, _no_meeting_reason(gset, height, options))
+        return FitFailure(_no_meeting(gset, height, options))
     return _placed(cuts, aperture, table, height)
 
 
@@ -210,8 +211,6 @@ def _placed(
         cosines.append(float(-cuts[slot].normals[index[slot]] @ w))
     angles = np.arccos(np.array(cosines).clip(-1.0, 1.0))
     return Fit(
-        True,
-        "",
         height=height,
         radial_offset=r,
         abduction=delta,
@@ -223,15 +222,13 @@ def _placed(
     )
 
 
-def _no_meeting_reason(gset: GraspingSet, height: float, options: PlanOptions) -> str:
+def _no_meeting(gset: GraspingSet, height: float, options: PlanOptions) -> NoGrasp:
     """Why no aperture of ``gset`` at ``height`` (m) puts the fingers on their features."""
-    held = (
-        f" with the abduction held at {math.degrees(options.fixed_abduction):.1f} deg"
-        if options.fixed_abduction is not None
-        else ""
-    )
-    return (
-        f"at the aperture plane height {height * 1e3:.1f} mm no palm position and tip offset"
-        f"{held} puts the fingers' closure lines on features {gset.finger1} and "
-        f"{gset.finger2} within the hand's reach"
-    )
+    numbers: dict[str, Number] = {
+        "height": height,
+        "finger1": gset.finger1,
+        "finger2": gset.finger2,
+    }
+    if options.fixed_abduction is None:
+        return NoGrasp(FailureKind.NO_APERTURE, numbers)
+    return NoGrasp(FailureKind.NO_APERTURE_HELD, {**numbers, "abduction": options.fixed_abduction})

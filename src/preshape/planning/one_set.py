@@ -14,12 +14,14 @@ from preshape.arrays import FloatArray
 from preshape.hand import ROLES, Strategy, task_deviation
 from preshape.planning.clearance import touching_point
 from preshape.planning.context import PlanContext
-from preshape.planning.fitting import Fit, fit_preshape
+from preshape.planning.fitting import Fit, FitFailure, fit_preshape
 from preshape.planning.ranking import score
+from preshape.planning.reasons import FailureKind, NoGrasp, TrajectoryNote
 from preshape.planning.result import Closure, Contact, Grasp, JointState, Leeway, Quality
 from preshape.planning.sets import GraspingSet
 from preshape.planning.trajectories import (
-    TrajectoryOutcome,
+    Accepted,
+    Rejected,
     choose_trajectory,
     clear_of_ground,
     try_trajectories,
@@ -30,11 +32,11 @@ from preshape.quality import epsilon, min_friction
 
 @dataclass(frozen=True)
 class SetOutcome:
-    """What :func:`plan_set` gives: the grasp or the ``result``'s reason there is none, the
+    """What :func:`plan_set` gives: the grasp or why there is none (``result``), the
     aperture plane's ``height`` (m), the ``abduction`` (rad) and the largest ``ground_gap``
     (m) of the trajectories rejected for the ground alone (NaN where none was)."""
 
-    result: Grasp | str
+    result: Grasp | NoGrasp
     height: float
     abduction: float
     ground_gap: float = math.nan
@@ -68,18 +70,23 @@ def plan_set(
         wrist_error=context.wrist_error if error_floor else NO_ERROR,
         thumb_at=thumb_at,
     )
-    if not fit:
-        return SetOutcome(fit.reason, math.nan if within is not None else fit.height, math.nan)
+    if isinstance(fit, FitFailure):
+        return SetOutcome(fit.why, math.nan if within is not None else fit.height, math.nan)
     outcomes = try_trajectories(fit, gset, context)
     ground_gap = math.nan
     if ground is not None:
-        short = [o.ground_gap for o in outcomes.values() if o.ground_gap < ground]
+        short = [
+            o.ground_gap
+            for o in outcomes.values()
+            if isinstance(o, Accepted) and o.ground_gap < ground
+        ]
         ground_gap = max(short, default=math.nan)
         outcomes = {kind: clear_of_ground(o, ground) for kind, o in outcomes.items()}
     chosen, notes = choose_trajectory(outcomes)
     if chosen is None:
-        reason = "; ".join(f"{k.value.upper()}: {o.reason}" for k, o in outcomes.items())
-        return SetOutcome(reason, fit.height, fit.abduction, ground_gap)
+        rejected = {k: o.rejection for k, o in outcomes.items() if isinstance(o, Rejected)}
+        why = NoGrasp(FailureKind.NO_TRAJECTORY, rejected=rejected)
+        return SetOutcome(why, fit.height, fit.abduction, ground_gap)
     grasp = _grasp(gset, fit, chosen, {k.value: note for k, note in notes.items()}, context)
     return SetOutcome(grasp, fit.height, fit.abduction, ground_gap)
 
@@ -87,18 +94,12 @@ def plan_set(
 def _grasp(
     gset: GraspingSet,
     fit: Fit,
-    chosen: TrajectoryOutcome,
-    notes: dict[str, str],
+    chosen: Accepted,
+    notes: dict[str, TrajectoryNote],
     context: PlanContext,
 ) -> Grasp:
     """The grasp of ``gset`` by ``fit`` closed along the ``chosen`` trajectory, with the
     ``notes`` on every trajectory tried."""
-    assert fit.joints is not None  # a feasible fit has every array
-    assert fit.T_world_palm is not None
-    assert fit.projected is not None
-    assert chosen.grasp is not None  # an accepted outcome has every array
-    assert chosen.expanded is not None
-    assert chosen.travel_left is not None
     hand, task, options = context.hand, context.task, context.options
     contacts = _contacts(gset, fit, chosen, context)
     points = np.array([c.point for c in contacts])
@@ -136,12 +137,10 @@ def _grasp(
 
 
 def _contacts(
-    gset: GraspingSet, fit: Fit, chosen: TrajectoryOutcome, context: PlanContext
+    gset: GraspingSet, fit: Fit, chosen: Accepted, context: PlanContext
 ) -> tuple[Contact, ...]:
     """Each role's contact in the ``chosen`` trajectory's grasp of ``fit``. The first contacts
     were found among the thinned points; the feature's own points give each exactly."""
-    assert chosen.grasp is not None
-    assert fit.T_world_palm is not None
     hand, features = context.hand, context.features
     contacts = []
     for i, role in enumerate(ROLES):

@@ -15,8 +15,8 @@ normal); ``timings`` (seconds per stage); ``grasps``, best first; ``failures`` (
 ``leeway`` (``clearance`` m, ``wrist_error`` [x, y, z] m, ``travel`` rad), ``quality``
 (``min_friction`` in the contacts' plane, null when no friction suffices; ``force_closure``
 and ``epsilon`` in 3-D; ``friction``), ``task_deviation``, ``trajectories`` (a note per
-trajectory tried: chosen, not chosen or rejected, and why) and ``score`` (lower ranks
-first). SI units throughout.
+trajectory tried, a sentence that begins "chosen: ", "not chosen: " or "rejected: " and says
+why; :func:`note_kind` reads which) and ``score`` (lower ranks first). SI units throughout.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from preshape.errors import PlanningError
 from preshape.files import read_json
 from preshape.hand import ROLES, Hand, hand_to_dict
 from preshape.planning.planschema import SCHEMA, validate_plan
+from preshape.planning.reasons import NoteKind
 from preshape.planning.result import Grasp, JointState, Plan
 from preshape.planning.sets import FeatureLike
 
@@ -121,16 +122,18 @@ def _grasp(grasp: Grasp, roles: Mapping[str, int]) -> dict[str, Any]:
             "friction": float(grasp.quality.friction),
         },
         "task_deviation": float(grasp.task_deviation),
-        "trajectories": dict(grasp.trajectories),
+        "trajectories": {kind: note.sentence for kind, note in grasp.trajectories.items()},
         "score": float(grasp.score),
     }
 
 
-def rejection(grasp: Mapping[str, Any], trajectory: str) -> str:
-    """A plan file grasp's note on ``trajectory`` (``"proximal"`` or ``"distal"``) when that
-    trajectory was rejected, else ""."""
+def note_kind(grasp: Mapping[str, Any], trajectory: str) -> NoteKind | None:
+    """What a plan file grasp's note on ``trajectory`` (``"proximal"`` or ``"distal"``) says
+    became of it, read from the sentence's documented beginning ("chosen: ", "not chosen: "
+    or "rejected: "); None where the grasp has no such note. The one reader of a note's
+    prose: the planner's own code reads :class:`~preshape.planning.reasons.NoteKind`."""
     note = str(grasp.get("trajectories", {}).get(trajectory, ""))
-    return note if note.startswith("rejected") else ""
+    return next((kind for kind in NoteKind if note.startswith(f"{kind.value}: ")), None)
 
 
 def joint_values(hand: Hand, joints: Mapping[str, Any]) -> tuple[np.ndarray, float]:

@@ -32,6 +32,7 @@ from preshape.planning.one_set import plan_set
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import preshape_table
 from preshape.planning.ranking import ranked
+from preshape.planning.reasons import FailureKind, NoGrasp
 from preshape.planning.result import Failure, Grasp, Plan, PlanInput, Prepared
 from preshape.planning.retries import retry_sets
 from preshape.planning.sets import (
@@ -46,10 +47,6 @@ from preshape.sensing.scan import PointCloud, ScanSet
 
 #: Tasks the planner fits (the paper's algorithm); HOOK is reported as not planned.
 PLANNED_TASKS = (Preshape.PRECISION, Preshape.LATERAL, Preshape.MANIPULATION)
-HOOK_REASON = (
-    "the HOOK strategy is not planned: the paper's algorithm fits PRECISION, LATERAL and "
-    "MANIPULATION only"
-)
 
 
 def _narrowest_width(points: FloatArray) -> float:
@@ -122,12 +119,12 @@ def plan_features(
     grasps: list[Grasp] = []
     failures: list[Failure] = []
     if preshape not in PLANNED_TASKS:
-        failures = [Failure(s, HOOK_REASON) for s in sets]
+        failures = [Failure(s, NoGrasp(FailureKind.NOT_PLANNED)) for s in sets]
     else:
         table = preshape_table(the_hand, preshape, grid=101)
         context = PlanContext(by_id, table, scene, error, opts)
         firsts = [plan_set(gset, context) for gset in sets]
-        results: list[Grasp | str] = [first.result for first in firsts]
+        results: list[Grasp | NoGrasp] = [first.result for first in firsts]
         if not any(isinstance(result, Grasp) for result in results):
             results = retry_sets(sets, firsts, context)
         for gset, result in zip(sets, results, strict=True):

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from preshape.arrays import FloatArray
 from preshape.hand import ROLES, Hand, Preshape, Strategy
+from preshape.planning.reasons import FailureKind, NoGrasp, TrajectoryNote
 from preshape.planning.sets import FeatureLike, GraspingSet
 from preshape.sensing.scan import ScanSet
 
@@ -76,10 +77,10 @@ class Grasp:
     """One planned grasp (every field of the plan file's grasp entries).
 
     ``wrist_pose`` is ``T_world_palm`` (4, 4); ``joints`` has ``preshape``, ``expanded`` and
-    ``grasp`` states; ``trajectories`` records, for each trajectory tried, why it was chosen,
-    not chosen or rejected; ``task_deviation`` is the task preshape rule's value at the grasp
-    configuration (radians, or radians² for MANIPULATION), averaged over the digits; ``score``
-    ranks grasps (lower is better).
+    ``grasp`` states; ``trajectories`` notes, for each trajectory tried, whether it was
+    chosen, not chosen or rejected, and why; ``task_deviation`` is the task preshape rule's
+    value at the grasp configuration (radians, or radians² for MANIPULATION), averaged over
+    the digits; ``score`` ranks grasps (lower is better).
     """
 
     strategy: Strategy
@@ -92,7 +93,7 @@ class Grasp:
     leeway: Leeway
     quality: Quality
     task_deviation: float
-    trajectories: Mapping[str, str]
+    trajectories: Mapping[str, TrajectoryNote]
     score: float
 
     @property
@@ -103,10 +104,20 @@ class Grasp:
 
 @dataclass(frozen=True)
 class Failure:
-    """A grasping set that gave no grasp, and why."""
+    """A grasping set that gave no grasp, and why (``why``)."""
 
     grasping_set: GraspingSet
-    reason: str
+    why: NoGrasp
+
+    @property
+    def kind(self) -> FailureKind:
+        """The kind of reason."""
+        return self.why.kind
+
+    @property
+    def reason(self) -> str:
+        """The reason as a sentence."""
+        return self.why.sentence
 
 
 @dataclass(frozen=True, eq=False)

@@ -22,6 +22,7 @@ from preshape.planning.context import PlanContext
 from preshape.planning.heights import height_range
 from preshape.planning.one_set import SetOutcome, plan_set
 from preshape.planning.options import PlanOptions
+from preshape.planning.reasons import GroundNote, NoGrasp, Retried
 from preshape.planning.result import Grasp
 from preshape.planning.sets import (
     FeatureLike,
@@ -55,10 +56,11 @@ class GroundMiss:
 
 @dataclass(frozen=True)
 class RetriesFailed:
-    """A set the retries gave no grasp: the first try's ``reason``, and the retry that came
-    nearest to clearing the ground when only the ground failed some (else None)."""
+    """A set the retries gave no grasp: why the first try gave none (``first``), and the
+    retry that came nearest to clearing the ground when only the ground failed some (else
+    None)."""
 
-    reason: str
+    first: NoGrasp
     nearest: GroundMiss | None
 
 
@@ -75,13 +77,13 @@ class FirstGrasp:
 
 @dataclass(frozen=True, eq=False)
 class FailedSet:
-    """A set that gave no grasp where steps 4 and 6 put the aperture: the ``reason``, step
+    """A set that gave no grasp where steps 4 and 6 put the aperture: ``why``, step
     4's ``height`` (m; NaN where no height cuts its features), step 6's ``abduction`` (rad;
     NaN where no aperture was fitted) and the ``retry_heights`` (K,) m to retry it at
     (:func:`opposed_heights`; none where ``height`` is NaN)."""
 
     gset: GraspingSet
-    reason: str
+    why: NoGrasp
     height: float
     abduction: float
     retry_heights: FloatArray
@@ -89,14 +91,14 @@ class FailedSet:
 
 def retry_sets(
     sets: Sequence[GraspingSet], firsts: Sequence[SetOutcome], context: PlanContext
-) -> list[Grasp | str]:
+) -> list[Grasp | NoGrasp]:
     """Per set of ``sets``, none of whose first tries ``firsts`` grasped, a grasp the retries
-    found or the reason there is none: the first try's, with a note on the retries the ground
+    found or why there is none: the first try's reason, with a note on the retries the ground
     alone failed."""
     failed = [
         _failed_set(gset, first, context)
         for gset, first in zip(sets, firsts, strict=True)
-        if isinstance(first.result, str)
+        if isinstance(first.result, NoGrasp)
     ]
     nearest: list[GroundMiss | None] = [None] * len(failed)
     retried: list[Grasp | RetriesFailed] = []
@@ -111,7 +113,9 @@ def retry_sets(
         retried = [_retry_thumb(f, context) for f in failed]
         nearest = nearer(nearest, retried)
     return [
-        result if isinstance(result, Grasp) else result.reason + _ground_note(near, context)
+        result
+        if isinstance(result, Grasp)
+        else replace(result.first, ground=_ground(near, context))
         for result, near in zip(retried, nearest, strict=True)
     ]
 
@@ -203,22 +207,16 @@ def nearer(
     ]
 
 
-def _ground_note(nearest: GroundMiss | None, context: PlanContext) -> str:
-    """The failure's note on the retries the ground alone failed ("" when none)."""
+def _ground(nearest: GroundMiss | None, context: PlanContext) -> GroundNote | None:
+    """The failure's note on the retries the ground alone failed (None when none)."""
     if nearest is None:
-        return ""
-    need = _retry_ground_need(context)
-    return (
-        f"; of the retries, those that met the set under every corner of the "
-        f"wrist error box opened into an expanded preshape at most {nearest.gap * 1e3:.1f} mm "
-        f"above the ground (the aperture plane at {nearest.height * 1e3:.1f} mm), where it "
-        f"needs {need * 1e3:.1f} mm with the palm the box's half-height low"
-    )
+        return None
+    return GroundNote(nearest.gap, nearest.height, _retry_ground_need(context))
 
 
 def _failed_set(gset: GraspingSet, first: SetOutcome, context: PlanContext) -> FailedSet:
     """``gset``'s ``first`` try, which gave no grasp, with the heights to retry it at."""
-    assert isinstance(first.result, str)  # a first try that gave a grasp is not retried
+    assert isinstance(first.result, NoGrasp)  # a first try that gave a grasp is not retried
     retry_heights = (
         np.zeros(0)
         if math.isnan(first.height)
@@ -247,13 +245,10 @@ def _retry_set(failed: FailedSet, context: PlanContext, *, heights: bool) -> Gra
     also clear the ground by ``ground_clearance`` more than the box's half-height; one of
     the paper's own step 4 is taken as the paper would.
     """
-    gset, first = failed.gset, failed.reason
+    gset, first = failed.gset, failed.why
     if math.isnan(failed.height):
         return RetriesFailed(first, None)
-    note = (
-        f"; step 4's aperture plane at {failed.height * 1e3:.1f} mm with step 6's abduction "
-        f"gave no grasp ({first})"
-    )
+    note = Retried(failed.height, first)
     if heights:
         retries = [Retry(float(h), context.options) for h in failed.retry_heights]
     else:
@@ -305,7 +300,7 @@ def _retry_thumb(failed: FailedSet, context: PlanContext) -> Grasp | RetriesFail
     preshape also clears the ground with the palm the box's half-height low is taken, its
     note saying where the thumb was put, at what height, and what was tried before.
     """
-    gset, first, height, others = failed.gset, failed.reason, failed.height, failed.retry_heights
+    gset, first, height, others = failed.gset, failed.why, failed.height, failed.retry_heights
     options = context.options
     if math.isnan(height) or options.other_thumb_contacts == 0:
         return RetriesFailed(first, None)
@@ -324,23 +319,22 @@ def _retry_thumb(failed: FailedSet, context: PlanContext) -> Grasp | RetriesFail
     grasp, thumb_at = found.grasp, found.retry.thumb_at
     assert thumb_at is not None  # every retry here places the thumb
     # What _retry_set tried before: only what these options let it.
-    tried = [f"{len(others)} other heights"] if len(others) else []
-    if context.wrist_error[2] > 0:
-        tried.append("step 4 without the wrist's vertical error")
-    if options.fixed_abduction is None and options.other_abductions > 0:
-        tried.append("other abductions")
-    before = "".join(f", {t}" for t in tried)
     return _noted(
         grasp,
-        f"; the thumb's contact {thumb_at:.0%} of the way along its cut curve, the "
-        f"aperture plane at {grasp.aperture_plane_z * 1e3:.1f} mm: step 5's contacts gave no "
-        f"grasp at step 4's aperture plane at {height * 1e3:.1f} mm{before} ({first})",
+        Retried(
+            height,
+            first,
+            thumb_at=thumb_at,
+            plane=grasp.aperture_plane_z,
+            other_heights=len(others),
+            vertical=context.wrist_error[2] > 0,
+            abductions=options.fixed_abduction is None and options.other_abductions > 0,
+        ),
     )
 
 
-def _noted(grasp: Grasp, note: str) -> Grasp:
-    """``grasp`` with ``note`` added to its chosen trajectory's record."""
+def _noted(grasp: Grasp, retried: Retried) -> Grasp:
+    """``grasp`` with how it was ``retried`` added to its chosen trajectory's note."""
     kind = grasp.strategy.trajectory.value
-    return replace(
-        grasp, trajectories={**grasp.trajectories, kind: grasp.trajectories[kind] + note}
-    )
+    note = replace(grasp.trajectories[kind], retried=retried)
+    return replace(grasp, trajectories={**grasp.trajectories, kind: note})

@@ -15,7 +15,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -29,77 +29,72 @@ from preshape.planning.expansion import Opening, open_preshape
 from preshape.planning.first_contacts import FirstContacts, first_contacts, meets_object
 from preshape.planning.fitting import Fit
 from preshape.planning.obstacles import GROUND, NO_FEATURE, NOTHING
+from preshape.planning.reasons import (
+    NoteKind,
+    Number,
+    Rejection,
+    RejectionKind,
+    TrajectoryNote,
+)
 from preshape.planning.sets import GraspingSet
 from preshape.planning.wrist_error import box_corners, error_poses
 
 
 @dataclass(frozen=True, eq=False)
-class TrajectoryOutcome:
-    """One trajectory tried on a fitted preshape.
+class Accepted:
+    """A trajectory tried on a fitted preshape that passed.
 
     ``opening`` radians of driver the preshape was opened by; ``clearance`` (m) of the
-    expanded preshape from the object and ``ground_gap`` (m) from the ground (NaN for a
-    rejection); ``actual`` (3,) metres, each digit's tip path from the expanded preshape to
-    contact (thumb, finger 1, finger 2; NaN where it met nothing of its own), ``actual_total``
-    their root sum of squares; ``expanded`` and ``grasp`` joints
-    (n_digits, n_joints) radians; ``contacts``, ``normals`` (3, 3) and ``links`` (3,) per role
-    at the planned pose; ``travel_left`` (3,) radians of driver travel left at contact.
-    ``pending``, for a trajectory rejected before it closed, measures its ``actual`` closure
-    when asked (:meth:`measured`): only another trajectory's note tells it.
+    expanded preshape from the object and ``ground_gap`` (m) from the ground; ``actual`` (3,)
+    metres, each digit's tip path from the expanded preshape to contact (thumb, finger 1,
+    finger 2); ``expanded`` and ``grasp`` joints (n_digits, n_joints) radians; ``contacts``,
+    ``normals`` (3, 3) and ``links`` (3,) per role at the planned pose; ``travel_left`` (3,)
+    radians of driver travel left at contact.
     """
 
     kind: TrajectoryKind
-    accepted: bool
-    reason: str
     opening: float
     clearance: float
     ground_gap: float
     actual: FloatArray
-    actual_total: float
-    expanded: FloatArray | None
-    grasp: FloatArray | None
-    contacts: FloatArray | None
-    normals: FloatArray | None
+    expanded: FloatArray
+    grasp: FloatArray
+    contacts: FloatArray
+    normals: FloatArray
     links: tuple[int, ...]
-    travel_left: FloatArray | None
+    travel_left: FloatArray
+
+    @property
+    def actual_total(self) -> float:
+        """The root sum of squares (m) of ``actual``."""
+        return _total(self.actual)
+
+
+@dataclass(frozen=True, eq=False)
+class Rejected:
+    """A trajectory tried on a fitted preshape that was rejected, and why (``rejection``),
+    with its ``actual`` closure (3,) m where known (NaN otherwise). ``pending``, for one
+    rejected before it closed, measures its ``actual`` closure when asked (:meth:`measured`):
+    only another trajectory's note tells it."""
+
+    kind: TrajectoryKind
+    rejection: Rejection
+    actual: FloatArray = field(default_factory=lambda: np.full(3, np.nan))
     pending: Callable[[], FloatArray] | None = None
 
-    @classmethod
-    def rejection(
-        cls,
-        kind: TrajectoryKind,
-        reason: str,
-        *,
-        actual: FloatArray | None = None,
-        pending: Callable[[], FloatArray] | None = None,
-    ) -> TrajectoryOutcome:
-        """A rejected ``kind`` for ``reason``, with its ``actual`` closure (3,) m when known
-        (NaN otherwise) or the function that measures it."""
-        actual = np.full(3, np.nan) if actual is None else actual
-        return cls(
-            kind=kind,
-            accepted=False,
-            reason=reason,
-            opening=math.nan,
-            clearance=math.nan,
-            ground_gap=math.nan,
-            actual=actual,
-            actual_total=_total(actual),
-            expanded=None,
-            grasp=None,
-            contacts=None,
-            normals=None,
-            links=(),
-            travel_left=None,
-            pending=pending,
-        )
+    @property
+    def actual_total(self) -> float:
+        """The root sum of squares (m) of ``actual``, NaN unless all known."""
+        return _total(self.actual)
 
-    def measured(self) -> TrajectoryOutcome:
-        """This outcome with its actual closure measured (itself when it was)."""
+    def measured(self) -> Rejected:
+        """This rejection with its actual closure measured (itself when it was)."""
         if self.pending is None:
             return self
-        actual = self.pending()
-        return replace(self, actual=actual, actual_total=_total(actual), pending=None)
+        return replace(self, actual=self.pending(), pending=None)
+
+
+TrajectoryOutcome = Accepted | Rejected
 
 
 def _total(actual: FloatArray) -> float:
@@ -122,7 +117,6 @@ class FitTrial:
     @property
     def pose(self) -> FloatArray:
         """The fit's wrist pose ``T_world_palm`` (4, 4)."""
-        assert self.fit.T_world_palm is not None  # a feasible fit has its pose
         return self.fit.T_world_palm
 
     @cached_property
@@ -162,10 +156,7 @@ def try_trajectory(kind: TrajectoryKind, trial: FitTrial) -> TrajectoryOutcome:
     erred poses."""
     fit, hand, options = trial.fit, trial.context.hand, trial.context.options
     if options.trajectory is not None and kind.value != options.trajectory:
-        return TrajectoryOutcome.rejection(
-            kind, f"not tried: the trajectory is fixed to {options.trajectory}"
-        )
-    assert fit.joints is not None  # a feasible fit has its joints
+        return Rejected(kind, Rejection(RejectionKind.NOT_TRIED, {"fixed": options.trajectory}))
     rates = trajectory(hand, kind, fit.joints, abduction=fit.abduction).rates
     opening = open_preshape(
         hand,
@@ -182,21 +173,18 @@ def try_trajectory(kind: TrajectoryKind, trial: FitTrial) -> TrajectoryOutcome:
     nominal, per_role = _close_at_plan(closing, trial)
     miss = _planned_miss(closing, nominal, trial)
     if miss is not None:
-        return TrajectoryOutcome.rejection(kind, f"at the planned wrist pose the {miss}")
+        return Rejected(kind, miss)
     miss = _erred_miss(closing, trial)
     if miss is not None:
-        return TrajectoryOutcome.rejection(kind, miss, actual=per_role)
+        return Rejected(kind, miss, actual=per_role)
     roles = [hand.role_indices[r] for r in ROLES]
     lam = nominal.lam[0]
-    return TrajectoryOutcome(
+    return Accepted(
         kind=kind,
-        accepted=True,
-        reason="",
         opening=opening.amount,
         clearance=opening.clearance,
         ground_gap=opening.ground_gap,
         actual=per_role,
-        actual_total=_total(per_role),
         expanded=expanded,
         grasp=closing.joints(lam),
         contacts=nominal.point[0, roles],
@@ -231,22 +219,26 @@ def _close_at_plan(path: Trajectory, trial: FitTrial) -> tuple[FirstContacts, Fl
 
 def _unopened(
     kind: TrajectoryKind, rates: FloatArray, opening: Opening, trial: FitTrial
-) -> TrajectoryOutcome:
+) -> Rejected:
     """The rejection of ``kind`` whose preshape, opened along ``rates`` as far as the joints
     go, comes no nearer to clearing than ``opening``: what stops it opening, and (asked only
     by the note of another, chosen trajectory) how far it would close from there."""
-    assert trial.fit.joints is not None
     hand, options = trial.context.hand, trial.context.options
     q0 = trial.fit.joints
     moving = rates > 0
     j = int(np.flatnonzero(moving)[np.argmin(q0[0, moving] - hand.lower[moving])])
-    return TrajectoryOutcome.rejection(
+    numbers: dict[str, Number] = {
+        "joint": hand.joint_names[j],
+        "angle": float(q0[0, j]),
+        "limit": float(hand.lower[j]),
+        "clearance": opening.clearance,
+        "ground_gap": opening.ground_gap,
+        "need": _need(trial),
+        "ground": options.ground_clearance,
+    }
+    return Rejected(
         kind,
-        f"its {hand.joint_names[j]} joint is at {math.degrees(q0[0, j]):.0f} deg in the "
-        f"preshape, near its limit ({math.degrees(hand.lower[j]):.0f} deg): opening along it "
-        f"leaves at most {opening.clearance * 1e3:.1f} mm to the object and "
-        f"{opening.ground_gap * 1e3:.1f} mm to the ground, where the wrist error needs "
-        f"{_need(trial) * 1e3:.1f} mm and the ground {options.ground_clearance * 1e3:.1f} mm",
+        Rejection(RejectionKind.NO_OPENING, numbers),
         pending=functools.partial(_closure_from, kind, q0 - opening.amount * rates, trial),
     )
 
@@ -260,13 +252,13 @@ def _closure_from(kind: TrajectoryKind, start: FloatArray, trial: FitTrial) -> F
     return np.full(3, np.nan) if np.any(np.isin(reach.feature[0], (NOTHING, GROUND))) else actual
 
 
-def _planned_miss(closing: Trajectory, nominal: FirstContacts, trial: FitTrial) -> str | None:
+def _planned_miss(closing: Trajectory, nominal: FirstContacts, trial: FitTrial) -> Rejection | None:
     """How a role's digit closing along ``closing`` at the planned pose misses its feature of
-    the set (first contacts ``nominal``), as "{role} {what it does}"; None when none does."""
+    the set (first contacts ``nominal``); None when none does."""
     context = trial.context
     hand, roles = context.hand, context.hand.role_indices
     for role, fid in zip(ROLES, trial.gset.ids, strict=True):
-        miss = _miss(nominal, 0, roles[role], fid)
+        miss = _miss(nominal, 0, roles[role], fid, role)
         if miss is not None and int(nominal.feature[0, roles[role]]) not in (NOTHING, GROUND):
             # Touching something else of the object first still grasps the feature if the
             # digit touches that too, within the contact tolerance (an edge beside a face).
@@ -283,11 +275,11 @@ def _planned_miss(closing: Trajectory, nominal: FirstContacts, trial: FitTrial) 
             if gap <= context.options.contact_tolerance:
                 miss = None
         if miss is not None:
-            return f"{role} {miss}"
+            return miss
     return None
 
 
-def _erred_miss(closing: Trajectory, trial: FitTrial) -> str | None:
+def _erred_miss(closing: Trajectory, trial: FitTrial) -> Rejection | None:
     """Why ``closing`` fails under wrist error, where at some corner of the box a digit
     closes to its joint limit without meeting the object; None when every digit meets it at
     every corner. (The paper: the trajectory must "intersect the object over the error range
@@ -305,31 +297,38 @@ def _erred_miss(closing: Trajectory, trial: FitTrial) -> str | None:
     for p, offset in enumerate(box_corners(trial.wrist_error)):
         for role in ROLES:
             if not erred[p, hand.role_indices[role]]:
-                shown = ", ".join(f"{v * 1e3:+.0f}" for v in offset)
-                return (
-                    f"under a wrist error of ({shown}) mm (palm x, y, z) the {role} reaches its "
-                    f"{_limit_name(closing)} without meeting the object"
-                )
+                x, y, z = (float(v) for v in offset)
+                joint, limit = _limit(closing)
+                numbers: dict[str, Number] = {
+                    "x": x,
+                    "y": y,
+                    "z": z,
+                    "role": role,
+                    "joint": joint,
+                    "limit": limit,
+                }
+                return Rejection(RejectionKind.ERRED_MISS, numbers)
     return None
 
 
-def _miss(contacts: FirstContacts, pose: int, digit: int, wanted: int) -> str | None:
-    """What ``digit`` meets at ``pose`` of ``contacts`` instead of feature ``wanted``, or None
-    when it meets that feature."""
+def _miss(
+    contacts: FirstContacts, pose: int, digit: int, wanted: int, role: str
+) -> Rejection | None:
+    """What ``digit`` (of ``role``) meets at ``pose`` of ``contacts`` instead of feature
+    ``wanted``, or None when it meets that feature."""
     met = int(contacts.feature[pose, digit])
     if met == wanted:
         return None
-    if met == NOTHING:
-        return f"closes to its joint limit without meeting feature {wanted}"
-    if met == GROUND:
-        return f"meets the ground before feature {wanted}"
-    if met == NO_FEATURE:
-        return f"meets an ungraspable part of the object before feature {wanted}"
-    return f"meets feature {met} before its own feature {wanted}"
+    kind = {
+        NOTHING: RejectionKind.PLANNED_NOTHING,
+        GROUND: RejectionKind.PLANNED_GROUND,
+        NO_FEATURE: RejectionKind.PLANNED_UNGRASPABLE,
+    }.get(met, RejectionKind.PLANNED_OTHER)
+    return Rejection(kind, {"role": role, "wanted": wanted, "met": met})
 
 
-def _limit_name(closing: Trajectory) -> str:
-    """The moving joint that ends the travel of ``closing``, with its limit in degrees."""
+def _limit(closing: Trajectory) -> tuple[str, float]:
+    """The moving joint that ends the travel of ``closing``, and its limit (rad)."""
     hand, rates, start = closing.hand, closing.rates, closing.start
     moving = np.flatnonzero(rates != 0)
     room = np.where(
@@ -339,56 +338,42 @@ def _limit_name(closing: Trajectory) -> str:
     )
     j = int(moving[np.argmin(room)])
     limit = hand.upper[j] if rates[j] > 0 else hand.lower[j]
-    return f"{hand.joint_names[j]} joint limit ({math.degrees(limit):.0f} deg)"
+    return hand.joint_names[j], float(limit)
 
 
 def choose_trajectory(
     outcomes: dict[TrajectoryKind, TrajectoryOutcome],
-) -> tuple[TrajectoryOutcome | None, dict[TrajectoryKind, str]]:
+) -> tuple[Accepted | None, dict[TrajectoryKind, TrajectoryNote]]:
     """The accepted outcome of least actual closure, and a note on each trajectory."""
-    accepted = [o for o in outcomes.values() if o.accepted]
+    accepted = [o for o in outcomes.values() if isinstance(o, Accepted)]
     chosen = min(accepted, key=lambda o: o.actual_total) if accepted else None
     if chosen is not None:
-        outcomes = {kind: o.measured() for kind, o in outcomes.items()}
-    notes: dict[TrajectoryKind, str] = {}
+        outcomes = {
+            kind: o.measured() if isinstance(o, Rejected) else o for kind, o in outcomes.items()
+        }
+    mine = None if chosen is None else (chosen.kind, chosen.actual_total)
+    notes: dict[TrajectoryKind, TrajectoryNote] = {}
     for kind, o in outcomes.items():
-        closure = (
-            f"actual closure {o.actual_total * 1e3:.1f} mm" if math.isfinite(o.actual_total) else ""
-        )
         if o is chosen:
-            others = [
-                f"{p.kind.value} {p.actual_total * 1e3:.1f} mm"
+            against = tuple(
+                (p.kind, p.actual_total)
                 for p in outcomes.values()
                 if p is not o and math.isfinite(p.actual_total)
-            ]
-            against = f" (against {', '.join(others)})" if others else ""
-            notes[kind] = f"chosen: {closure}{against}"
-        elif o.accepted and chosen is not None:
-            notes[kind] = (
-                f"not chosen: {closure}, more than {chosen.kind.value}'s "
-                f"{chosen.actual_total * 1e3:.1f} mm"
             )
+            notes[kind] = TrajectoryNote(NoteKind.CHOSEN, o.actual_total, against=against)
+        elif isinstance(o, Accepted):
+            notes[kind] = TrajectoryNote(NoteKind.NOT_CHOSEN, o.actual_total, chosen=mine)
         else:
-            smaller = ""
-            if chosen is not None and math.isfinite(o.actual_total):
-                relation = "smaller" if o.actual_total < chosen.actual_total else "larger"
-                smaller = (
-                    f"{closure}, {relation} than {chosen.kind.value}'s "
-                    f"{chosen.actual_total * 1e3:.1f} mm, but "
-                )
-            notes[kind] = f"rejected: {smaller}{o.reason}"
+            notes[kind] = TrajectoryNote(
+                NoteKind.REJECTED, o.actual_total, chosen=mine, rejection=o.rejection
+            )
     return chosen, notes
 
 
 def clear_of_ground(outcome: TrajectoryOutcome, ground: float) -> TrajectoryOutcome:
     """``outcome``, or its rejection where its expanded preshape's gap to the ground is less
     than ``ground`` (m)."""
-    if not outcome.accepted or outcome.ground_gap >= ground:
+    if isinstance(outcome, Rejected) or outcome.ground_gap >= ground:
         return outcome
-    return TrajectoryOutcome.rejection(
-        outcome.kind,
-        f"its expanded preshape clears the ground by {outcome.ground_gap * 1e3:.1f} mm, less "
-        f"than the {ground * 1e3:.1f} mm it needs with the palm the wrist error box's "
-        "half-height low",
-        actual=outcome.actual,
-    )
+    numbers: dict[str, Number] = {"ground_gap": outcome.ground_gap, "ground": ground}
+    return Rejected(outcome.kind, Rejection(RejectionKind.GROUND, numbers), actual=outcome.actual)

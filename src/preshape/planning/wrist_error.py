@@ -10,23 +10,33 @@ from __future__ import annotations
 import numpy as np
 
 from preshape.arrays import FloatArray
-from preshape.errors import PlanningError
+from preshape.errors import PlanningError, PreshapeError
 
 #: The box of no wrist error (m).
 NO_ERROR = (0.0, 0.0, 0.0)
+#: The largest half-width of a wrist error box (m).
+MAX_WRIST_ERROR = 0.1
 
 
-def parse_wrist_error(value: object) -> tuple[float, float, float]:
-    """A wrist error box: one half-width for x, y and z or three (m), each finite and ≥ 0."""
+def parse_wrist_error(
+    value: object, *, name: str = "wrist_error", error: type[PreshapeError] = PlanningError
+) -> tuple[float, float, float]:
+    """A wrist error box: one half-width for x, y and z or three (m), each finite and in
+    [0, :data:`MAX_WRIST_ERROR`].
+
+    The one rule of what a wrist error box is, for the planner, the simulator, the benchmark
+    and the command line: a value it refuses raises ``error`` (the caller's stage's class),
+    its message led by ``name`` (the parameter or option the caller was given).
+    """
     try:
         array = np.broadcast_to(np.asarray(value, dtype=float), (3,))
     except (TypeError, ValueError):
-        raise PlanningError(
-            f"wrist_error: expected metres, one number or three (x, y, z), got {value!r}"
+        raise error(
+            f"{name}: expected metres, one number or three (x, y, z), got {value!r}"
         ) from None
-    if not np.all(np.isfinite(array)) or np.any(array < 0) or np.any(array > 0.1):
-        raise PlanningError(
-            f"wrist_error: expected half-widths in [0, 0.1] m, got {array.tolist()}"
+    if not np.all(np.isfinite(array)) or np.any(array < 0) or np.any(array > MAX_WRIST_ERROR):
+        raise error(
+            f"{name}: expected half-widths in [0, {MAX_WRIST_ERROR}] m, got {array.tolist()}"
         )
     x, y, z = (float(v) for v in array)
     return x, y, z

@@ -44,7 +44,7 @@ _STEEP_SEEDS = 40
 # Pixels around a region's bounding box that a claim first looks within.
 _CLAIM_MARGIN = 8
 #: Rows ``[0]:[1]`` and columns ``[2]:[3]`` of a box in a view's grid.
-_Box = tuple[int, int, int, int]
+Box = tuple[int, int, int, int]
 # Floor of the noise across a surface, as a fraction of the depth noise: a point exactly at
 # the silhouette is not measured infinitely precisely.
 _MIN_ACROSS = 0.01
@@ -60,7 +60,11 @@ class Patch:
 
 
 @dataclass(frozen=True)
-class _Grower:
+class Grower:
+    """Region growing on one ``view`` with ``options``: its inlier and fitting tests, and the
+    claim of the pixels a surface takes (:meth:`claim`), which :func:`grow_view` runs seed by
+    seed."""
+
     view: ViewData
     options: SegmentOptions
 
@@ -163,10 +167,10 @@ class _Grower:
 
     def claim(self, surface: Surface, region: BoolArray, free: BoolArray) -> BoolArray:
         """The connected pixels of ``free`` that fit ``surface`` and touch ``region``."""
-        return _touching_in_boxes(region, lambda box: self._fits(surface, free, box))
+        return touching_in_boxes(region, lambda box: self._fits(surface, free, box))
 
     def _fits(
-        self, surface: Surface, free: BoolArray, box: _Box, *, normals: bool = True
+        self, surface: Surface, free: BoolArray, box: Box, *, normals: bool = True
     ) -> BoolArray:
         """(rows, columns) bool over ``box``: the pixels of ``free`` within the inlier
         distance of ``surface`` and, when ``normals``, whose measured normal agrees with it."""
@@ -242,12 +246,12 @@ class _Grower:
         out = []
         for patch in patches:
 
-            def fits(box: _Box, patch: Patch = patch, free: BoolArray = free) -> BoolArray:
+            def fits(box: Box, patch: Patch = patch, free: BoolArray = free) -> BoolArray:
                 inside = self._fits(patch.surface, free, box, normals=False)
                 found: BoolArray = inside | patch.mask[box[0] : box[1], box[2] : box[3]]
                 return found
 
-            mask = _touching_in_boxes(patch.mask, fits)
+            mask = touching_in_boxes(patch.mask, fits)
             free &= ~mask
             out.append(Patch(patch.view_id, mask, patch.surface))
         return out
@@ -335,9 +339,10 @@ class _Grower:
         return plane, idx[keep]
 
 
-def _core(region: BoolArray, *, radius: float) -> BoolArray:
+def seed_core(region: BoolArray, *, radius: float) -> BoolArray:
     """(H, W) bool, the pixels of ``region`` within ``radius`` pixels of its deepest pixel
-    (the one farthest from its edge)."""
+    (the one farthest from its edge): the disk a seed too large for any model starts again
+    from."""
     # The distance transform within the region's box and a pixel beyond (where the grid has
     # one): the nearest pixel outside the region is never farther out than that.
     bounds = bounding_box(region, margin=1)
@@ -351,7 +356,7 @@ def _core(region: BoolArray, *, radius: float) -> BoolArray:
     return out
 
 
-def _touching_in_boxes(region: BoolArray, fits: Callable[[_Box], BoolArray]) -> BoolArray:
+def touching_in_boxes(region: BoolArray, fits: Callable[[Box], BoolArray]) -> BoolArray:
     """(H, W) bool, the 4-connected components of the pixels that ``fits(box)`` finds in a
     box (rows ``box[0]:box[1]``, columns ``box[2]:box[3]``) that meet ``region``.
 
@@ -417,7 +422,7 @@ def _seeds(types: IntArray, free: BoolArray, min_seed: int, *, erode: bool) -> l
 
 def grow_view(view: ViewData, options: SegmentOptions) -> list[Patch]:
     """Segment one view into patches, largest seed first."""
-    grower = _Grower(view, options)
+    grower = Grower(view, options)
     free = view.available.copy()
     patches: list[Patch] = []
     types = view.types
@@ -443,7 +448,7 @@ def grow_view(view: ViewData, options: SegmentOptions) -> list[Patch]:
                 # An HK seed too large for any model (an object of gentle curvature that the
                 # thresholds call flat throughout), or one across a crease: start again from a
                 # disk at its middle.
-                region = _core(region, radius=_CORE_RADIUS)
+                region = seed_core(region, radius=_CORE_RADIUS)
                 if region.sum() >= options.min_seed:
                     fitted = grower.fit_region(region, 0)
             if fitted is None:

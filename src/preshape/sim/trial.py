@@ -36,6 +36,7 @@ from preshape.arrays import FloatArray
 from preshape.errors import SimError
 from preshape.hand import ROLES, Hand, TrajectoryKind, hand_from_dict
 from preshape.planning.planfile import joint_values
+from preshape.planning.wrist_error import parse_wrist_error
 from preshape.sim.model import SimOptions, joint_name, model_xml
 from preshape.sim.objects import SimObject
 
@@ -227,13 +228,12 @@ def grasp_from_plan(data: Mapping[str, Any], *, index: int = 0) -> tuple[Hand, P
 
 
 def sample_wrist_errors(half_widths: ArrayLike, count: int, *, seed: int) -> FloatArray:
-    """``count`` wrist errors (count, 3) m, uniform in the box ±``half_widths`` (3,) m."""
-    h = np.broadcast_to(np.asarray(half_widths, dtype=float), (3,))
-    if not np.all(np.isfinite(h)) or np.any(h < 0) or count < 0:
-        raise SimError(
-            f"wrist errors: expected half-widths >= 0 m and a count >= 0, got {h.tolist()} "
-            f"and {count}"
-        )
+    """``count`` wrist errors (count, 3) m, uniform in the box ±``half_widths`` m, one
+    half-width or three, as the planner takes them (:func:`parse_wrist_error`)."""
+    # abs: a half-width of -0.0 is taken, and numpy refuses the range [0.0, -0.0].
+    h = np.abs(parse_wrist_error(half_widths, name="wrist_error", error=SimError))
+    if count < 0:
+        raise SimError(f"wrist errors: expected a count >= 0, got {count}")
     errors: FloatArray = np.random.default_rng(seed).uniform(-h, h, size=(count, 3))
     return errors
 

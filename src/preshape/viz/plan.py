@@ -35,7 +35,8 @@ from preshape.hand.io import hand_from_dict
 from preshape.hand.kinematics import digit_frames, forward_kinematics, palm_to_world
 from preshape.hand.model import Hand
 from preshape.hand.trajectory import TrajectoryKind, trajectory
-from preshape.planning.planfile import joint_values, rejection
+from preshape.planning.planfile import joint_values, note_kind
+from preshape.planning.reasons import NoteKind
 from preshape.sensing.fusion import TABLE_HEIGHT
 from preshape.sensing.scan import ScanSet
 
@@ -114,7 +115,7 @@ def grasp_drawing(
     contacts = entry.get("contacts", [])
     other = next(k for k in TrajectoryKind if k is not kind)
     rejected = np.zeros((0, hand.n_digits, 3))
-    if rejection(entry, other.value):
+    if note_kind(entry, other.value) is NoteKind.REJECTED:
         q_preshape, _ = joint_values(hand, entry["joints"]["preshape"])
         closing = trajectory(hand, other, q_preshape, abduction=abduction)
         rejected = palm_to_world(T, closing.tips(closing.samples(samples)))
