@@ -16,7 +16,7 @@ taken as (H, W).
 
 from __future__ import annotations
 
-import math
+import io
 import warnings
 import zlib
 from pathlib import Path
@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from preshape.arrays import FloatArray
 from preshape.errors import SensingError
-from preshape.files import MAX_ELEMENTS, check_count, read_json, read_npy
+from preshape.files import MAX_ELEMENTS, check_count, finite_number, read_json, read_npy, shown
 from preshape.sensing.scan import Intrinsics, RangeScan, ScanSet, check_transform
 
 _INTRINSICS = ("fx", "fy", "cx", "cy")
@@ -74,21 +74,22 @@ def read_camera(path: str | Path) -> tuple[Intrinsics, FloatArray, float]:
 
 
 def _number(path: str | Path, key: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise SensingError(f"{path}: '{key}' must be a finite number, got {value!r}")
-    return float(value)
+    number = finite_number(value)
+    if number is None:
+        raise SensingError(f"{path}: '{key}' must be a finite number, got {shown(value)}")
+    return number
 
 
 def _read_png(path: Path, *, max_elements: int) -> tuple[NDArray[Any], str]:
     """The pixels of a PNG and its Pillow mode, its size checked before it is decoded."""
     from PIL import Image, UnidentifiedImageError
 
-    _check_png(path, max_elements=max_elements)
+    data = _check_png(path, max_elements=max_elements)
     try:
         with warnings.catch_warnings():
             # The size was checked above against the package's own limit.
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-            with Image.open(path, formats=["PNG"]) as image:
+            with Image.open(io.BytesIO(data), formats=["PNG"]) as image:
                 mode = image.mode
                 raw = np.asarray(image)
     except (
@@ -116,10 +117,10 @@ _ADAM7 = (
 _PNG_CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
 
 
-def _check_png(path: Path, *, max_elements: int) -> None:
-    """Refuse a PNG that declares more than ``max_elements`` pixels, before it is decoded, or
-    whose image data holds fewer bytes than its header declares (a decoder would fill the
-    missing rows with zeros, which are valid 'no return' depths)."""
+def _check_png(path: Path, *, max_elements: int) -> bytes:
+    """The bytes of a PNG file, refused when it declares more than ``max_elements`` pixels,
+    before it is decoded, or when its image data holds fewer bytes than its header declares
+    (a decoder would fill the missing rows with zeros, which are valid 'no return' depths)."""
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
@@ -161,6 +162,7 @@ def _check_png(path: Path, *, max_elements: int) -> None:
             f"{path}: PNG image data holds {found} bytes, its {width} x {height} header "
             f"declares {expected}"
         )
+    return raw
 
 
 def _read_depth(path: Path, depth_scale: float, *, max_elements: int) -> tuple[FloatArray, float]:
