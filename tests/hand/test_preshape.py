@@ -221,3 +221,8 @@ def test_bad_requests_raise_hand_error() -> None:
         solve_preshape(PAPER, "precision", aperture=0.1, abduction=1.0)
     with pytest.raises(HandError, match="aperture: expected a finite number"):
         solve_preshape(PAPER, "precision", aperture=math.nan)
+
+
+def test_an_aperture_too_large_for_a_float_is_refused() -> None:
+    with pytest.raises(HandError, match="aperture: expected a finite number of metres"):
+        solve_preshape(load_hand("paper"), "precision", aperture=10**400)

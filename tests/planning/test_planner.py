@@ -420,3 +420,8 @@ def test_quantities_that_cannot_be_negative_are_refused(
     field = "plan" + "".join(f"[{key}]" if key.isdigit() else f".{key}" for key in path.split("."))
     with pytest.raises(PlanningError, match=rf"plan file field {re.escape(field)}: expected a"):
         validate_plan(_changed(lateral_plan, path, -1 if path == "input.n_points" else -0.01))
+
+
+def test_an_option_too_large_for_a_float_is_refused() -> None:
+    with pytest.raises(PlanningError, match="option slab: expected a finite number"):
+        PlanOptions(slab=10**400)

@@ -24,6 +24,7 @@ from scipy.optimize import minimize
 
 from preshape.arrays import FloatArray, read_only
 from preshape.errors import HandError
+from preshape.files import finite_number, shown
 from preshape.hand.kinematics import (
     aperture_size,
     check_abduction,
@@ -118,9 +119,9 @@ def solve_preshape(
     if (aperture is None) == (radial_offset is None):
         raise HandError("solve_preshape: expected exactly one of aperture or radial_offset")
     wanted = aperture if aperture is not None else radial_offset
-    if isinstance(wanted, bool) or not isinstance(wanted, int | float) or not math.isfinite(wanted):
-        raise HandError(f"aperture: expected a finite number of metres, got {wanted!r}")
-    target = float(wanted)
+    target = finite_number(wanted)
+    if target is None:
+        raise HandError(f"aperture: expected a finite number of metres, got {shown(wanted)}")
 
     def residual(q: FloatArray) -> FloatArray:
         value = _size(hand, q, delta) if aperture is not None else _radial(hand, q)

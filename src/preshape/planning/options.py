@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, fields
 
 from preshape.errors import PlanningError
+from preshape.files import finite_number, shown
 
 
 @dataclass(frozen=True)
@@ -105,8 +106,10 @@ class PlanOptions:
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise PlanningError(f"option {f.name}: expected a number, got {value!r}")
-            if not math.isfinite(value):
-                raise PlanningError(f"option {f.name}: expected a finite number, got {value!r}")
+            if finite_number(value) is None:  # an int too large for a float included
+                raise PlanningError(
+                    f"option {f.name}: expected a finite number, got {shown(value)}"
+                )
             if f.name != "fixed_abduction" and value < 0:
                 raise PlanningError(f"option {f.name}: expected zero or more, got {value!r}")
         for name in ("other_heights", "other_abductions", "other_thumb_contacts", "thumb_heights"):
