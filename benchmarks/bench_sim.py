@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from functools import partial
 
-from preshape.planning import plan, plan_to_dict
+from preshape.planning import plan
 from preshape.sensing.scenes import scene_names
 from preshape.sim import grasp_from_plan, load_object, make_simulation, run_trial
 from preshape.sim.verification import verify
@@ -24,11 +24,11 @@ def main() -> None:
     for scene in scene_names():
         obj = load_object(scene)
         for task in TASKS:
-            data = plan_to_dict(plan(scene, task=task))
-            if not data["grasps"]:
+            planned = plan(scene, task=task)
+            if not planned.grasps:
                 rows.append(f"{scene:<13s} {task:<13s} no grasp planned")
                 continue
-            hand, grasp = grasp_from_plan(data)
+            hand, grasp = grasp_from_plan(planned)
             sim = make_simulation(hand, obj)
             if scene == "cuboid":
                 for gravity in (False, True):
@@ -37,7 +37,7 @@ def main() -> None:
                     wall, cpu = median_wall_and_cpu(fn, repeat=5, warmup=2)
                     report(label, wall)
                     report(f"{label} [cpu]", cpu)
-            result = verify(data, obj, trials=10, wrist_error=0.01, seed=0)
+            result = verify(planned, obj, trials=10, wrist_error=0.01, seed=0)
             zero = result.trials[0]
             gravity = "-" if zero.gravity is None else f"{sum(zero.gravity)}/6"
             failures = sorted({t.reason.split(":")[0] for t in result.trials[1:] if not t.held})

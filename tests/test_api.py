@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import preshape
@@ -18,9 +19,11 @@ def test_the_quickstart_plans_writes_and_reads_a_plan(tmp_path: Path) -> None:
     assert isinstance(best, preshape.Grasp)
     assert best.strategy.name == "Lateral-Distal"
     preshape.write_plan(tmp_path / "plan.json", result)
-    data = preshape.read_plan(tmp_path / "plan.json")
-    assert data["grasps"][0]["strategy"] == best.strategy.name
-    assert data["hand"]["name"] == hand.name
+    read = preshape.read_plan(tmp_path / "plan.json")
+    assert read.best is not None
+    assert read.best.strategy == best.strategy
+    np.testing.assert_allclose(read.best.wrist_pose, best.wrist_pose, rtol=0, atol=1e-15)
+    assert read.hand == hand
 
 
 def test_segment_takes_its_options_from_the_top_level() -> None:

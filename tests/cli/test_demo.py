@@ -10,7 +10,7 @@ import pytest
 
 from preshape.cli.demo import HELD, PAPER, SCENES, TASKS
 from preshape.cli.main import main
-from preshape.planning import validate_plan
+from preshape.planning import read_plan, validate_plan
 from preshape.sensing import scenes
 from preshape.sensing.scan import ScanSet
 from preshape.sensing.striper import scan_object
@@ -78,9 +78,9 @@ def test_summary_has_a_row_per_scene_and_task(demo: tuple[Path, str, str]) -> No
     folders = {(s, t): f"{s}-{t}" for s in SCENES for t in TASKS}
     folders[HELD, "manipulation"] = "small-cuboid-manipulation-abduction-0"
     for (scene, task), paper in PAPER.items():
-        data = json.loads((out / folders[scene, task] / "plan.json").read_text())
+        planned = read_plan(out / folders[scene, task] / "plan.json")
         verdict = next(r[-1] for r in rows if (r[0], r[1]) == (scene, task.upper()))
-        assert verdict == ("match" if not paper.differences(data) else "differs")
+        assert verdict == ("match" if not paper.differences(planned) else "differs")
 
 
 def test_progress_goes_to_stderr(demo: tuple[Path, str, str]) -> None:

@@ -11,7 +11,7 @@ import pytest
 from PIL import Image
 
 from preshape.cli.main import main
-from preshape.planning import validate_plan
+from preshape.planning import read_plan, validate_plan
 from preshape.viz.plan import grasp_drawing
 
 Run = tuple[int, str, str]
@@ -76,17 +76,17 @@ def test_figure_is_not_blank(cuboid_run: tuple[Path, Run]) -> None:
 def test_drawn_digits_touch_their_contacts(cuboid_run: tuple[Path, Run]) -> None:
     """The hand as drawn (placed by the wrist pose) puts each digit's surface at its contact."""
     out, _ = cuboid_run
-    data = _plan(out)
-    drawing = grasp_drawing(data)
+    planned = read_plan(out / "plan.json")
+    drawing = grasp_drawing(planned)
     hand = drawing.hand
-    for contact in data["grasps"][0]["contacts"]:
-        digit = drawing.roles[contact["digit"]]
+    for contact in planned.grasps[0].contacts:
+        digit = drawing.roles[contact.digit]
         joints = drawing.grasp[digit]
         a, b = joints[:-1], joints[1:]
-        p = np.asarray(contact["point"])
+        p = contact.point
         t = np.clip(np.einsum("ij,ij->i", p - a, b - a) / np.einsum("ij,ij->i", b - a, b - a), 0, 1)
         gaps = np.linalg.norm(a + t[:, None] * (b - a) - p, axis=1) - hand.link_radii[digit]
-        assert abs(gaps.min()) < 1e-3, (contact["digit"], gaps)
+        assert abs(gaps.min()) < 1e-3, (contact.digit, gaps)
 
 
 def test_json_prints_the_plan_file_only(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

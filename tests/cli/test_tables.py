@@ -1,4 +1,4 @@
-"""The plan table and the demo's summary, from plan dictionaries built by hand."""
+"""The plan table and the demo's summary, from plans built by hand."""
 
 import math
 from collections.abc import Callable
@@ -6,8 +6,19 @@ from typing import Any
 
 from preshape.cli.demo import HELD, PAPER, SCENES, TASKS, DemoRow, summary_markdown
 from preshape.cli.plan import plan_table
+from preshape.planning import Plan
 
 Maker = Callable[..., dict[str, Any]]
+
+#: The sphere scene's feature as a plan file has it: centre 30 mm up, radius 30 mm.
+SPHERE = {
+    "id": 0,
+    "kind": "sphere",
+    "params": {"centre": [0, 0, 0.03], "radius": 0.03},
+    "area": 2e-3,
+    "centroid": [0, 0, 0.05],
+    "normal": [0, 0, 1],
+}
 
 
 def test_table_lists_grasps_in_mm_and_failures(make_plan: Maker, make_grasp: Maker) -> None:
@@ -27,13 +38,8 @@ def test_table_lists_grasps_in_mm_and_failures(make_plan: Maker, make_grasp: Mak
 
 
 def test_table_ends_with_the_time_of_each_stage(make_plan: Maker, make_grasp: Maker) -> None:
-    data = make_plan("precision", [make_grasp("Precision-Proximal")])
-    data["timings"] = {
-        "sensing": 0.0021,
-        "segmentation": 0.0584,
-        "planning": 0.0716,
-        "total": 0.1321,
-    }
+    timings = {"sensing": 0.0021, "segmentation": 0.0584, "planning": 0.0716, "total": 0.1321}
+    data = make_plan("precision", [make_grasp("Precision-Proximal")], timings=timings)
     lines = plan_table(data).splitlines()
     assert lines[-1] == "  took 132 ms (sensing 2 ms, segmentation 58 ms, planning 72 ms)"
     assert len(lines) == 5  # the count, the column and unit rows, the grasp, the time
@@ -45,7 +51,7 @@ def test_table_of_manipulation_reports_rad_squared(make_plan: Maker, make_grasp:
     assert table.splitlines()[3].endswith("0.125 rad²")
 
 
-def _rows(make_plan: Maker, plans: dict[tuple[str, str], dict[str, Any]]) -> list[DemoRow]:
+def _rows(make_plan: Maker, plans: dict[tuple[str, str], Plan]) -> list[DemoRow]:
     keys = [(scene, task) for scene in SCENES for task in TASKS] + [(HELD, "manipulation")]
     return [
         DemoRow(scene, task, f"{scene}-{task}", plans.get((scene, task), make_plan(task, [])))
@@ -81,7 +87,6 @@ def test_summary_matches_the_paper_when_the_plans_agree(
     lateral["trajectories"]["proximal"] = "rejected: misses the feature under wrist error"
     complex_grasp = make_grasp("Manipulation-Proximal", features=(0, 1, 2), mu=0.31)
     complex_grasp["trajectories"]["distal"] = "rejected: fails to meet features 1, 2"
-    sphere = {"id": 0, "kind": "sphere", "params": {"centre": [0, 0, 0.03], "radius": 0.03}}
     plans = {
         ("cuboid", "precision"): make_plan("precision", [make_grasp("Precision-Proximal")]),
         ("cuboid", "lateral"): make_plan("lateral", [lateral]),
@@ -95,7 +100,7 @@ def test_summary_matches_the_paper_when_the_plans_agree(
         ("sphere", "lateral"): make_plan(
             "lateral",
             [make_grasp("Lateral-Proximal", grasp=abducted, features=(0, 0, 0), plane_z=0.031)],
-            features=[sphere],
+            features=[SPHERE],
         ),
         ("complex", "manipulation"): make_plan("manipulation", [complex_grasp]),
     }
@@ -111,7 +116,6 @@ def test_summary_matches_the_paper_when_the_plans_agree(
 def test_summary_says_how_a_plan_differs(
     make_plan: Maker, make_grasp: Maker, make_joints: Maker
 ) -> None:
-    sphere = {"id": 0, "kind": "sphere", "params": {"centre": [0, 0, 0.03], "radius": 0.03}}
     off_normal = make_grasp("Lateral-Proximal", plane_z=0.036)
     turn = math.radians(20)
     off_normal["contacts"][0]["normal"] = [-math.cos(turn), math.sin(turn), 0.0]
@@ -120,7 +124,7 @@ def test_summary_says_how_a_plan_differs(
         ("small-cuboid", "manipulation"): make_plan(
             "manipulation", [make_grasp("Manipulation-Proximal", features=(0, 1, 1))]
         ),
-        ("sphere", "lateral"): make_plan("lateral", [off_normal], features=[sphere]),
+        ("sphere", "lateral"): make_plan("lateral", [off_normal], features=[SPHERE]),
         ("complex", "manipulation"): make_plan(
             "manipulation", [make_grasp("Manipulation-Proximal", features=(0, 1, 1))]
         ),

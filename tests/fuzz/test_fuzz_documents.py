@@ -27,7 +27,7 @@ from preshape.cli.quality import read_contacts
 from preshape.errors import HandError, PlanningError, PreshapeError, QualityError, SimError
 from preshape.files import shown
 from preshape.hand import hand_from_dict, hand_to_dict, load_hand
-from preshape.planning import plan_to_dict, read_plan, validate_plan
+from preshape.planning import plan_from_dict, plan_to_dict, read_plan, validate_plan
 from preshape.sim.objects import load_object, read_manifest
 
 CASES = 400  # per reader and form (each reader is fuzzed through files and, where public, dicts)
@@ -411,14 +411,14 @@ def cuboid_plan() -> dict[str, Any]:
 
 
 def test_plan_files(tmp_path: Path, cuboid_plan: dict[str, Any]) -> None:
-    read = file_reader(tmp_path / "plan.json", read_plan)
+    read = file_reader(tmp_path / "plan.json", lambda path: plan_to_dict(read_plan(path)))
     assert read(to_json(cuboid_plan).encode()) == cuboid_plan
     counts = run_cases(documents(cuboid_plan, random.Random(30)), PlanningError, read)
     assert counts["refused"] > CASES // 2
 
 
 def test_plan_dicts(cuboid_plan: dict[str, Any]) -> None:
-    run_cases(trees(cuboid_plan, random.Random(40)), PlanningError, validate_plan)
+    run_cases(trees(cuboid_plan, random.Random(40)), PlanningError, validate_plan, plan_from_dict)
 
 
 # Fields of a plan that cannot be negative, as paths with "*" for every index or key.

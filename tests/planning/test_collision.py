@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from preshape.hand import forward_kinematics, load_hand, trajectory
 from preshape.planning.clearance import clearance_at, palm_gap
 from preshape.planning.digit_planes import point_slabs
-from preshape.planning.first_contacts import _box_distance, _in_box, first_contacts, meets_object
+from preshape.planning.first_contacts import box_distance, first_contacts, in_box, meets_object
 from preshape.planning.obstacles import GROUND, NOTHING, Obstacles
 from preshape.planning.wrist_error import error_poses
 
@@ -233,5 +233,5 @@ def test_the_box_test_by_comparisons_is_a_box_distance_of_zero(values: list[floa
     a, h, low_a, low_h, high_a, high_h = (np.array([v]) for v in values)
     low, high = np.stack([low_a, low_h], axis=-1), np.stack([high_a, high_h], axis=-1)
     inside = (low_a <= a <= high_a) and (low_h <= h <= high_h)
-    assert bool(_in_box(a, h, low, high)[0]) == inside
-    assert bool(_box_distance(a, h, low, high)[0] == 0.0) == inside
+    assert bool(in_box(a, h, low, high)[0]) == inside
+    assert bool(box_distance(a, h, low, high)[0] == 0.0) == inside

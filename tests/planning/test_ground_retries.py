@@ -19,7 +19,7 @@ from preshape.planning.one_set import plan_set
 from preshape.planning.preshapes import preshape_table
 from preshape.planning.reasons import FailureKind, NoGrasp, NoteKind, RejectionKind
 from preshape.planning.retries import GroundMiss, RetriesFailed, nearer
-from preshape.planning.sets import PreparedFeature
+from preshape.planning.sets import CachedFeature
 from preshape.sensing.objects import cuboid
 
 PAPER = load_hand("paper")
@@ -49,7 +49,7 @@ def test_a_trajectory_whose_expanded_preshape_is_too_low_gives_way_to_the_other(
     options = PlanOptions()
     scene = obstacles_from(features, voxel=options.voxel, ground_z=0.0, adopt=options.adopt)
     table = preshape_table(PAPER, Preshape.MANIPULATION, grid=101)
-    by_id = {f.id: PreparedFeature(f) for f in features}
+    by_id = {f.id: CachedFeature(f) for f in features}
     error = (0.01, 0.01, 0.01)
     context = PlanContext(by_id, table, scene, error, options)
     step4 = plan_set(gset, context).result
@@ -115,7 +115,7 @@ def test_a_low_box_that_only_the_ground_rule_rejects_says_how_near_it_came(
     lowest = lowest_plane(PAPER, ground_z=0.0, options=options)
     scene = obstacles_from(features, voxel=options.voxel, ground_z=0.0, adopt=options.adopt)
     table = preshape_table(PAPER, Preshape.PRECISION, grid=101)
-    by_id = {f.id: PreparedFeature(f) for f in features}
+    by_id = {f.id: CachedFeature(f) for f in features}
     context = PlanContext(by_id, table, scene, error, options)
     for failure, ground in noted:
         gap, plane, needed = ground.gap, ground.height, ground.need

@@ -1,5 +1,5 @@
-"""A trajectory's note is a value; the plan file keeps its sentence, and note_kind reads the
-kind back from that sentence's documented beginning."""
+"""A trajectory's note is a value; the plan file keeps its sentence, and NoteKind.of reads
+the kind back from that sentence's documented beginning."""
 
 import math
 
@@ -7,7 +7,6 @@ import pytest
 
 from preshape.hand import TrajectoryKind
 from preshape.planning import NoteKind, Rejection, RejectionKind, TrajectoryNote
-from preshape.planning.planfile import note_kind
 
 CHOSEN = (TrajectoryKind.DISTAL, 0.052)
 NOTES = [
@@ -23,8 +22,8 @@ NOTES = [
 
 
 @pytest.mark.parametrize("note", NOTES)
-def test_note_kind_reads_the_kind_of_each_sentence(note: TrajectoryNote) -> None:
-    assert note_kind({"trajectories": {"distal": note.sentence}}, "distal") is note.kind
+def test_the_kind_is_read_back_from_each_sentence(note: TrajectoryNote) -> None:
+    assert NoteKind.of(note.sentence) is note.kind
 
 
 def test_the_sentences_are_the_plan_files() -> None:
@@ -36,5 +35,6 @@ def test_the_sentences_are_the_plan_files() -> None:
     ]
 
 
-def test_a_grasp_without_the_note_has_no_kind() -> None:
-    assert note_kind({"trajectories": {}}, "proximal") is None
+@pytest.mark.parametrize("text", ["", "chosen", "Chosen: x", "accepted: x", " rejected: x"])
+def test_other_text_has_no_kind(text: str) -> None:
+    assert NoteKind.of(text) is None

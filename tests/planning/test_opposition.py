@@ -12,7 +12,7 @@ from preshape.arrays import FloatArray
 from preshape.planning import GraspingSet, candidate_sets
 from preshape.planning.sets import (
     AZIMUTH_BINS,
-    PreparedFeature,
+    CachedFeature,
     azimuth_counts,
     cut_counts,
     opposed_counts,
@@ -42,8 +42,8 @@ def _directions(azimuths_deg: list[float], tilt_deg: float = 0.0) -> FloatArray:
     )
 
 
-def _bare(normals: FloatArray, points: FloatArray | None = None) -> PreparedFeature:
-    return PreparedFeature(
+def _bare(normals: FloatArray, points: FloatArray | None = None) -> CachedFeature:
+    return CachedFeature(
         Patch(0, "points", np.zeros(normals.shape) if points is None else points, normals)
     )
 

@@ -22,6 +22,7 @@ from preshape.planning import (
     plan_to_dict,
     prepare,
     read_plan,
+    read_plan_data,
     validate_plan,
     write_plan,
     write_plan_data,
@@ -220,7 +221,7 @@ def test_plan_file_round_trip_and_schema_errors_name_the_field(tmp_path: Path) -
     result = plan("cuboid", task="lateral")
     path = tmp_path / "plan.json"
     write_plan(path, result)
-    data = read_plan(path)
+    data = read_plan_data(path)
     assert data == json.loads(json.dumps(plan_to_dict(result)))
     grasp = data["grasps"][0]
     assert grasp["strategy"] == "Lateral-Distal"

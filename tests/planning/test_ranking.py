@@ -19,7 +19,7 @@ from preshape.planning.heights import lowest_plane, support_height
 from preshape.planning.obstacles import obstacles_from
 from preshape.planning.preshapes import preshape_table
 from preshape.planning.ranking import centre_offset
-from preshape.planning.sets import PreparedFeature
+from preshape.planning.sets import CachedFeature
 from preshape.sensing.objects import ProceduralObject, composite, cuboid, cylinder
 
 OPTIONS = PlanOptions()
@@ -187,7 +187,7 @@ def test_the_tips_band_beside_the_features_is_the_wrists_horizontal_error_wide(
     # The block's top 23 mm from the post's side: within the 8 mm tips and a 30 mm
     # horizontal wrist error, beyond the tips and a 10 mm one.
     features, scene, side = _post_and_block(exact, block_x=0.05)
-    by_id = {f.id: PreparedFeature(f) for f in features}
+    by_id = {f.id: CachedFeature(f) for f in features}
     gset = GraspingSet(side.id, side.id, side.id)
     table = preshape_table(load_hand("paper"), Preshape.PRECISION, grid=101)
 

@@ -25,7 +25,7 @@ from preshape.planning.heights import choose_height, height_range
 from preshape.planning.obstacles import obstacles_from
 from preshape.planning.preshapes import preshape_table
 from preshape.planning.retries import nearest_first, opposed_heights
-from preshape.planning.sets import PreparedFeature
+from preshape.planning.sets import CachedFeature
 from preshape.sensing.objects import composite, cuboid, sphere, wedge
 from preshape.sensing.striper import scan_object
 
@@ -162,7 +162,7 @@ def test_a_thumb_contact_fraction_puts_the_thumb_that_far_along_its_cut(
     features = exact(cuboid((0.06, 0.04, 0.03)))
     minus_x = next(f for f in features if f.normals[0, 0] < -0.5)
     plus_x = next(f for f in features if f.normals[0, 0] > 0.5)
-    by_id = {f.id: PreparedFeature(f) for f in features}
+    by_id = {f.id: CachedFeature(f) for f in features}
     options = PlanOptions()
     scene = obstacles_from(features, voxel=options.voxel, ground_z=0.0, adopt=options.adopt)
     table = preshape_table(PAPER, Preshape.PRECISION, grid=101)
@@ -179,7 +179,7 @@ def test_a_thumb_contact_fraction_puts_the_thumb_that_far_along_its_cut(
 @pytest.mark.parametrize("bad", [-0.1, 1.5, math.nan])
 def test_a_thumb_contact_fraction_outside_0_to_1_is_refused(exact: Exact, bad: float) -> None:
     features = exact(cuboid((0.06, 0.04, 0.03)))
-    by_id = {f.id: PreparedFeature(f) for f in features}
+    by_id = {f.id: CachedFeature(f) for f in features}
     options = PlanOptions()
     scene = obstacles_from(features, voxel=options.voxel, ground_z=0.0, adopt=options.adopt)
     table = preshape_table(PAPER, Preshape.PRECISION, grid=101)

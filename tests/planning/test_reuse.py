@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 from preshape.hand import Preshape, digit_frames, hand_from_dict, hand_to_dict, load_hand
-from preshape.hand.io import _builtin
-from preshape.hand.kinematics import _frames_at
+from preshape.hand.io import builtin_hand
+from preshape.hand.kinematics import frames_at
 from preshape.planning import hand_span, plan_features
 from preshape.planning.inputs import read_hand
 from preshape.planning.planfile import plan_to_dict
-from preshape.planning.preshapes import _table, preshape_table
+from preshape.planning.preshapes import preshape_table, tabulate
 from preshape.segmentation import segment
 from preshape.sensing.objects import cuboid
 from preshape.sensing.striper import scan_object
@@ -41,7 +41,7 @@ def test_digit_frames_of_one_abduction_are_the_batched_ones_and_read_only() -> N
 def test_a_reused_preshape_table_is_the_freshly_tabulated_one() -> None:
     table = preshape_table(PAPER, "lateral", grid=41)
     assert preshape_table(PAPER, Preshape.LATERAL, grid=41) is table
-    fresh = _table.__wrapped__(PAPER, Preshape.LATERAL, 41)
+    fresh = tabulate.__wrapped__(PAPER, Preshape.LATERAL, 41)
     for name in ("free", "offsets", "deviation"):
         np.testing.assert_array_equal(getattr(table, name), getattr(fresh, name))
         assert not getattr(table, name).flags.writeable
@@ -50,14 +50,16 @@ def test_a_reused_preshape_table_is_the_freshly_tabulated_one() -> None:
     assert precision.task is Preshape.PRECISION
     assert not np.array_equal(precision.deviation, table.deviation)
     coarse = preshape_table(PAPER, "lateral", grid=21)
-    np.testing.assert_array_equal(coarse.free, _table.__wrapped__(PAPER, Preshape.LATERAL, 21).free)
+    np.testing.assert_array_equal(
+        coarse.free, tabulate.__wrapped__(PAPER, Preshape.LATERAL, 21).free
+    )
     assert not np.array_equal(coarse.free[: len(table.free)], table.free[: len(coarse.free)])
 
 
 def test_plans_with_reused_values_are_the_plans_of_fresh_ones() -> None:
     features = segment(scan_object(cuboid((0.05, 0.04, 0.04)))).features
     # Earlier tests leave the caches warm: the reference plan computes every value afresh.
-    for cached in (_builtin, _table, _frames_at, hand_span):
+    for cached in (builtin_hand, tabulate, frames_at, hand_span):
         cached.cache_clear()
     first = plan_to_dict(plan_features(features, task="lateral", hand="paper"))
     again = plan_to_dict(plan_features(features, task="lateral", hand=load_hand("paper")))

@@ -19,7 +19,7 @@ from preshape.segmentation.features import (
     pixels,
     region_boundary,
 )
-from preshape.segmentation.view import ViewData, prepare_view
+from preshape.segmentation.view import ViewData, view_data
 from preshape.sensing.objects import sphere
 from preshape.sensing.scan import Intrinsics
 from preshape.sensing.striper import scan_object
@@ -107,7 +107,7 @@ def test_the_opening_of_a_disk_keeps_it_and_cuts_a_thin_strip() -> None:
 @cache
 def sphere_views() -> tuple[ViewData, ViewData]:
     scans = scan_object(sphere(0.03), noise=1.0, seed=2)
-    first, second = (prepare_view(s, SegmentOptions()) for s in scans.views)
+    first, second = (view_data(s, SegmentOptions()) for s in scans.views)
     return first, second
 
 

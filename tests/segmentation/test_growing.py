@@ -7,7 +7,7 @@ from scipy import ndimage
 from preshape.segmentation import SegmentOptions
 from preshape.segmentation.growing import Grower, seed_core, touching_in_boxes
 from preshape.segmentation.models import Plane, fit_plane
-from preshape.segmentation.view import prepare_view
+from preshape.segmentation.view import view_data
 from preshape.sensing.objects import cuboid
 from preshape.sensing.striper import scan_object
 
@@ -37,7 +37,7 @@ def test_a_claim_from_a_small_seed_reaches_as_far_as_the_whole_grid_one(seed_sid
     options = SegmentOptions()
     box = cuboid((0.07, 0.05, 0.03))
     up = next(s.id for s in box.surfaces if s.params["normal"][2] > 0.5)
-    view = prepare_view(scan_object(box, noise=1.0).views[0], options)
+    view = view_data(scan_object(box, noise=1.0).views[0], options)
     grower = Grower(view, options)
     assert view.scan.labels is not None
     top = view.scan.labels[view.window] == up

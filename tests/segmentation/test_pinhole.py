@@ -5,7 +5,7 @@ import pytest
 
 from preshape.segmentation import SegmentOptions, segment
 from preshape.segmentation.hoover import hoover_compare
-from preshape.segmentation.view import prepare_view
+from preshape.segmentation.view import view_data
 from preshape.sensing.objects import ProceduralObject, cuboid, cylinder
 from preshape.sensing.scan import Intrinsics, RangeScan
 from preshape.sensing.striper import view_poses
@@ -83,7 +83,7 @@ def test_normals_face_the_camera_far_off_its_axis() -> None:
     T = np.eye(4)
     T[:3, 3] = [0.0, 0.0, 1.0]  # the sensor 1 m above the table, looking down
     T[:3, :3] = np.diag([1.0, -1.0, -1.0])
-    view = prepare_view(
+    view = view_data(
         RangeScan(depth=depth, T_world_sensor=T, depth_step=1e-5, intrinsics=k),
         SegmentOptions(),
     )

@@ -4,7 +4,6 @@ import json
 import math
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -13,7 +12,8 @@ import trimesh
 import preshape
 from preshape.cli.main import main
 from preshape.errors import SimError
-from preshape.planning import plan_to_dict, write_plan
+from preshape.hand import TrajectoryKind
+from preshape.planning import Plan, plan_to_dict, write_plan
 from preshape.sensing.scenes import scene_object
 from preshape.sim import (
     Simulation,
@@ -31,27 +31,25 @@ from preshape.sim import snapshot as snapshot_module
 
 
 @pytest.fixture(scope="module")
-def cuboid_plan() -> dict[str, Any]:
+def cuboid_plan() -> Plan:
     """The planner's precision grasps of the paper's cuboid scene."""
-    return plan_to_dict(preshape.plan("cuboid", task="precision"))
+    return preshape.plan("cuboid", task="precision")
 
 
 @pytest.fixture(scope="module")
-def cuboid_sim(cuboid_plan: dict[str, Any]) -> Simulation:
+def cuboid_sim(cuboid_plan: Plan) -> Simulation:
     hand, _ = grasp_from_plan(cuboid_plan)
     return make_simulation(hand, load_object("cuboid"))
 
 
 @pytest.fixture(scope="module")
-def plan_file(cuboid_plan: dict[str, Any], tmp_path_factory: pytest.TempPathFactory) -> Path:
+def plan_file(cuboid_plan: Plan, tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("plans") / "cuboid.json"
-    path.write_text(json.dumps(cuboid_plan))
+    path.write_text(json.dumps(plan_to_dict(cuboid_plan)))
     return path
 
 
-def test_a_known_good_cuboid_grasp_holds(
-    cuboid_plan: dict[str, Any], cuboid_sim: Simulation
-) -> None:
+def test_a_known_good_cuboid_grasp_holds(cuboid_plan: Plan, cuboid_sim: Simulation) -> None:
     _, grasp = grasp_from_plan(cuboid_plan)
     result = run_trial(cuboid_sim, grasp, gravity=True)
     assert result.held, result.reason
@@ -63,7 +61,7 @@ def test_a_known_good_cuboid_grasp_holds(
 
 
 def test_a_shorter_lift_holds_the_grasp_that_the_default_lift_holds(
-    cuboid_plan: dict[str, Any], cuboid_sim: Simulation
+    cuboid_plan: Plan, cuboid_sim: Simulation
 ) -> None:
     # The rise a held grasp needs is a share of the protocol's own lift: the default's 8 cm of
     # its 10 cm, 4 cm of a 5 cm lift (an absolute 8 cm would call this grasp dropped).
@@ -76,7 +74,7 @@ def test_a_shorter_lift_holds_the_grasp_that_the_default_lift_holds(
 
 
 def test_the_squeeze_is_balanced_and_the_digits_barely_sink_in(
-    cuboid_plan: dict[str, Any], cuboid_sim: Simulation
+    cuboid_plan: Plan, cuboid_sim: Simulation
 ) -> None:
     _, grasp = grasp_from_plan(cuboid_plan)
     data = closed_grasp(cuboid_sim, grasp)
@@ -103,7 +101,7 @@ def test_the_squeeze_is_balanced_and_the_digits_barely_sink_in(
 
 
 def test_a_heavy_object_held_off_its_centre_of_mass_needs_a_squeeze_that_follows_its_weight(
-    cuboid_plan: dict[str, Any],
+    cuboid_plan: Plan,
 ) -> None:
     # The cuboid moved 3 cm along the faces the digits close on, 1 kg (a full bottle lying on
     # its side, grasped off its middle): its weight turns it about the contacts with
@@ -122,7 +120,7 @@ def test_a_heavy_object_held_off_its_centre_of_mass_needs_a_squeeze_that_follows
     assert weak.rotation > held.rotation + math.radians(15.0)
 
 
-def test_an_open_hand_drops_the_object(cuboid_plan: dict[str, Any], cuboid_sim: Simulation) -> None:
+def test_an_open_hand_drops_the_object(cuboid_plan: Plan, cuboid_sim: Simulation) -> None:
     _, grasp = grasp_from_plan(cuboid_plan)
     never_closes = TrialProtocol(close_speed=0.0, close_time=0.1)
     result = run_trial(cuboid_sim, grasp, protocol=never_closes, gravity=True)
@@ -134,7 +132,7 @@ def test_an_open_hand_drops_the_object(cuboid_plan: dict[str, Any], cuboid_sim: 
 
 
 def test_tips_a_little_low_slide_along_the_table_and_a_palm_too_low_stalls_them_there(
-    cuboid_plan: dict[str, Any], cuboid_sim: Simulation
+    cuboid_plan: Plan, cuboid_sim: Simulation
 ) -> None:
     # PROXIMAL closure lowers the tips to the aperture plane. With the palm lowered until the
     # tips' centres there are 1 mm less than a tip radius above the ground, they meet the
@@ -144,11 +142,11 @@ def test_tips_a_little_low_slide_along_the_table_and_a_palm_too_low_stalls_them_
     # the table with the squeeze alone (not their full strength, to the end of the closing
     # time), and the trial says so.
     _, grasp = grasp_from_plan(cuboid_plan)
-    first = cuboid_plan["grasps"][0]
-    assert first["trajectory"] == "proximal"
+    first = cuboid_plan.grasps[0]
+    assert first.strategy.trajectory is TrajectoryKind.PROXIMAL
     radius = cuboid_sim.hand.tip_radii.max()
     T = grasp.T_world_palm.copy()
-    T[2, 3] -= first["aperture_plane_z"] - (radius - 0.001)
+    T[2, 3] -= first.aperture_plane_z - (radius - 0.001)
     slid = run_trial(cuboid_sim, replace(grasp, T_world_palm=T))
     assert slid, slid.reason
     assert slid.digits == ("thumb", "finger1", "finger2")
@@ -167,7 +165,7 @@ def test_tips_a_little_low_slide_along_the_table_and_a_palm_too_low_stalls_them_
 
 
 def test_a_preshape_inside_the_object_is_penetration_at_start(
-    cuboid_plan: dict[str, Any], cuboid_sim: Simulation
+    cuboid_plan: Plan, cuboid_sim: Simulation
 ) -> None:
     _, grasp = grasp_from_plan(cuboid_plan)
     T = grasp.T_world_palm.copy()
@@ -188,7 +186,7 @@ def test_wrist_errors_are_reproducible_and_in_the_box() -> None:
         sample_wrist_errors(-0.01, 3, seed=0)
 
 
-def test_the_same_seed_gives_identical_results(cuboid_plan: dict[str, Any]) -> None:
+def test_the_same_seed_gives_identical_results(cuboid_plan: Plan) -> None:
     obj = load_object("cuboid")
     first = verify(cuboid_plan, obj, trials=2, seed=7, gravity=False).to_dict()
     second = verify(cuboid_plan, obj, trials=2, seed=7, gravity=False).to_dict()
@@ -275,7 +273,7 @@ def test_a_mesh_off_the_ground_is_verified_in_the_pose_the_plan_records(
 
 
 def test_snapshot_falls_back_to_a_drawing_without_opengl(
-    cuboid_plan: dict[str, Any],
+    cuboid_plan: Plan,
     cuboid_sim: Simulation,
     tmp_path: Path,
     monkeypatch: pytest.MonkeyPatch,
@@ -291,7 +289,7 @@ def test_snapshot_falls_back_to_a_drawing_without_opengl(
 
 
 def test_a_two_link_hand_executes_its_plan() -> None:
-    data = plan_to_dict(preshape.plan("cuboid", task="precision", hand="barrett"))
-    result = verify(data, load_object("cuboid"), trials=0, gravity=False)
+    planned = preshape.plan("cuboid", task="precision", hand="barrett")
+    result = verify(planned, load_object("cuboid"), trials=0, gravity=False)
     assert result.trials[0].held, result.trials[0].reason
     assert result.success_rate == 1.0

@@ -11,7 +11,7 @@ import pytest
 from PIL import Image
 
 from preshape.errors import PlanningError
-from preshape.viz.plan import grasp_drawing, plan_figure, view_axes
+from preshape.viz.plan import grasp_drawing, painted, plan_figure, view_axes
 
 Maker = Callable[..., dict[str, Any]]
 
@@ -132,16 +132,14 @@ def test_rejected_trajectory_is_drawn_from_the_preshape(
 
 
 def test_points_are_painted_farthest_first() -> None:
-    from preshape.viz.plan import _painted
-
     near = np.array([[0.0, 0.0, 0.05], [0.01, 0.0, 0.05]])
     far = np.array([[0.0, 0.0, 0.0]])
     edge = np.array([[0.0, 0.0, 0.02]])
-    points, colours, sizes = _painted([(0, near, edge), (1, far, np.zeros((0, 3)))], np.eye(3)[2])
+    points, colours, sizes = painted([(0, near, edge), (1, far, np.zeros((0, 3)))], np.eye(3)[2])
     np.testing.assert_allclose(points[:, 2], [0.0, 0.02, 0.05, 0.05])  # seen from above
     np.testing.assert_allclose(colours[1], [0.0, 0.0, 0.0, 1.0])  # the boundary point is black
     assert sizes[1] < sizes[0]
-    points, _, _ = _painted([(0, near, edge), (1, far, np.zeros((0, 3)))], -np.eye(3)[2])
+    points, _, _ = painted([(0, near, edge), (1, far, np.zeros((0, 3)))], -np.eye(3)[2])
     np.testing.assert_allclose(points[:, 2], [0.05, 0.05, 0.02, 0.0])  # seen from below
 
 

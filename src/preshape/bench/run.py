@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import time
 import zlib
 from collections.abc import Callable, Sequence
@@ -18,7 +19,7 @@ from preshape.bench.objects import BenchObject
 from preshape.errors import OutOfReachError, PlanningError, SimError
 from preshape.files import parse_json, read_json
 from preshape.hand import load_hand
-from preshape.planning import PlanOptions, Prepared, plan, plan_to_dict, prepare
+from preshape.planning import Plan, PlanOptions, Prepared, plan, prepare
 from preshape.sensing.fusion import TABLE_HEIGHT, fuse
 from preshape.sensing.striper import scan_mesh
 from preshape.sim import (
@@ -117,7 +118,8 @@ def run_object(obj: BenchObject, config: BenchConfig) -> dict[str, Any]:
                 "variant": variant,
                 "strategy": grasp.strategy,
                 "reason": "",
-                "min_friction": quality,
+                # A plan file's number: null where no friction holds the grasp.
+                "min_friction": None if quality is None or math.isinf(quality) else quality,
                 "trials": rows,
             }
         )
@@ -131,10 +133,11 @@ def run_object(obj: BenchObject, config: BenchConfig) -> dict[str, Any]:
         # benchmark, not a reason to stop it.
         refused = str(error)
     forced = {"planned": None, "proximal": "proximal", "distal": "distal"}
+    result: Plan | None
     for task in config.tasks:
         for variant, trajectory in forced.items():
             if prepared is None:
-                reason, data = refused, None
+                reason, result = refused, None
             else:
                 try:
                     planned = plan(
@@ -149,11 +152,11 @@ def run_object(obj: BenchObject, config: BenchConfig) -> dict[str, Any]:
                     record["results"] = []
                     return record
                 except PlanningError as error:
-                    reason, data = str(error), None
+                    reason, result = str(error), None
                 else:
                     timings["planning"] += planned.timings["planning"]
-                    reason, data = planned.reason, plan_to_dict(planned)
-            if data is None or not data["grasps"]:
+                    reason, result = planned.reason, planned
+            if result is None or not result.grasps:
                 names = [variant] + (["no-expansion"] if variant == "planned" else [])
                 for name in names:
                     record["results"].append(
@@ -167,14 +170,12 @@ def run_object(obj: BenchObject, config: BenchConfig) -> dict[str, Any]:
                         }
                     )
                 continue
-            _, grasp = grasp_from_plan(data)
-            mu = data["grasps"][0]["quality"]["min_friction"]
+            _, grasp = grasp_from_plan(result)
+            mu = result.grasps[0].quality.min_friction
             execute(task, variant, grasp, mu)
             if variant == "planned":
                 # The same grasp executed from its fitted preshape, not opened for the error.
-                best = {**data["grasps"][0]}
-                best["joints"] = {**best["joints"], "expanded": best["joints"]["preshape"]}
-                _, unexpanded = grasp_from_plan({**data, "grasps": [best]})
+                _, unexpanded = grasp_from_plan(result, start="preshape")
                 execute(task, "no-expansion", unexpanded, mu)
     cloud = fuse(scans, min_height=TABLE_HEIGHT)
     execute("-", "naive", naive_grasp(hand, cloud.points), None)

@@ -14,25 +14,19 @@ import argparse
 import math
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from preshape.cli.plan import (
-    digit_features,
-    failure_label,
-    make_folder,
-    write_outputs,
-)
+from preshape.cli.plan import failure_label, make_folder, write_outputs
 from preshape.hand import digit_frames, load_hand
-from preshape.planning import PLANNED_TASKS
-from preshape.planning.planfile import note_kind
+from preshape.planning import PLANNED_TASKS, Grasp, Plan
 from preshape.planning.reasons import NoteKind
 from preshape.sensing.scenes import scene_names
-from preshape.viz.plan import format_deviation, plan_hand, range_figure
+from preshape.viz.plan import format_deviation, range_figure
 
 #: Default output folder of ``preshape demo``.
 DEFAULT_OUT = "demo-out"
@@ -43,15 +37,15 @@ _CENTRE_TOLERANCE = 0.002  # metres: "grasped around its centre"
 _ABDUCTED = math.radians(1.0)
 _NORMAL_TOLERANCE = 5.0  # degrees: "the fingers abduct to give normal contacts"
 
-Check = Callable[[Mapping[str, Any], Mapping[str, Any]], list[str]]
+Check = Callable[[Plan, Grasp], list[str]]
 
 
 @dataclass(frozen=True)
 class PaperResult:
     """What the paper reports for one scene and task, and how a plan is checked against it.
 
-    Each of ``checks`` takes the plan dictionary and its best grasp and returns the ways
-    they differ from the paper (empty: they agree).
+    Each of ``checks`` takes the plan and its best grasp and returns the ways they differ
+    from the paper (empty: they agree).
     """
 
     figure: str
@@ -60,28 +54,24 @@ class PaperResult:
     min_friction: float | None = None
     expect_grasp: bool = True
 
-    def differences(self, plan: Mapping[str, Any]) -> list[str]:
+    def differences(self, plan: Plan) -> list[str]:
         """The ways ``plan`` differs from the paper's result (empty: a match)."""
-        best = _best(plan)
+        best = plan.best
         if not self.expect_grasp:
-            return [] if best is None else [f"found {best['strategy']}, where the paper has none"]
+            return [] if best is None else [f"found {best.strategy.name}, where the paper has none"]
         if best is None:
             return ["no grasp found"]
         return [problem for check in self.checks for problem in check(plan, best)]
 
 
-def _best(plan: Mapping[str, Any]) -> Mapping[str, Any] | None:
-    grasps = plan.get("grasps", [])
-    return grasps[0] if grasps else None
-
-
 def _strategy(name: str) -> Check:
     """The best grasp's strategy is ``name`` (or starts with it, for ``"Lateral-"``)."""
 
-    def check(plan: Mapping[str, Any], best: Mapping[str, Any]) -> list[str]:
-        if best["strategy"] == name or (name.endswith("-") and best["strategy"].startswith(name)):
+    def check(plan: Plan, best: Grasp) -> list[str]:
+        found = best.strategy.name
+        if found == name or (name.endswith("-") and found.startswith(name)):
             return []
-        return [f"best grasp is {best['strategy']}, not {name.rstrip('-')}"]
+        return [f"best grasp is {found}, not {name.rstrip('-')}"]
 
     return check
 
@@ -89,19 +79,18 @@ def _strategy(name: str) -> Check:
 def _rejected(trajectory: str) -> Check:
     """The best grasp records that ``trajectory`` was considered and rejected."""
 
-    def check(plan: Mapping[str, Any], best: Mapping[str, Any]) -> list[str]:
-        return (
-            []
-            if note_kind(best, trajectory) is NoteKind.REJECTED
-            else [f"no record of {trajectory.upper()} rejected"]
-        )
+    def check(plan: Plan, best: Grasp) -> list[str]:
+        note = best.trajectories.get(trajectory)
+        if note is not None and note.kind is NoteKind.REJECTED:
+            return []
+        return [f"no record of {trajectory.upper()} rejected"]
 
     return check
 
 
 def _fingers_on(*, same: bool) -> Check:
-    def check(plan: Mapping[str, Any], best: Mapping[str, Any]) -> list[str]:
-        on = digit_features(best)
+    def check(plan: Plan, best: Grasp) -> list[str]:
+        on = best.digit_features
         if (on["finger1"] == on["finger2"]) == same:
             return []
         wanted = "one feature" if same else "different features"
@@ -110,40 +99,39 @@ def _fingers_on(*, same: bool) -> Check:
     return check
 
 
-def _abducted(plan: Mapping[str, Any], best: Mapping[str, Any]) -> list[str]:
-    delta = float(best["joints"]["grasp"]["abduction"])
+def _abducted(plan: Plan, best: Grasp) -> list[str]:
+    delta = best.joints["grasp"].abduction
     if abs(delta) < _ABDUCTED:
         return [f"abduction {math.degrees(delta):.1f}°, not abducted"]
     return []
 
 
-def _normal_contacts(plan: Mapping[str, Any], best: Mapping[str, Any]) -> list[str]:
+def _normal_contacts(plan: Plan, best: Grasp) -> list[str]:
     """Each contact's horizontal outward normal within 5° of its digit's outward direction
     (the digit closes against it), as the abducted fingers give in Figure 6(d)."""
-    hand = plan_hand(plan)
-    _, directions = digit_frames(hand, float(best["joints"]["grasp"]["abduction"]))
-    rotation = np.asarray(best["wrist_pose"]["matrix"], dtype=float)[:3, :3]
+    hand = plan.hand
+    _, directions = digit_frames(hand, best.joints["grasp"].abduction)
+    rotation = best.wrist_pose[:3, :3]
     problems = []
-    for contact in best["contacts"]:
-        outward = rotation @ directions[hand.role_indices[contact["digit"]]]
-        normal = np.asarray(contact["normal"], dtype=float)
-        a, b = outward[:2], normal[:2]
+    for contact in best.contacts:
+        outward = rotation @ directions[hand.role_indices[contact.digit]]
+        a, b = outward[:2], contact.normal[:2]
         cos = float(a @ b) / max(float(np.linalg.norm(a) * np.linalg.norm(b)), 1e-12)
         angle = math.degrees(math.acos(min(1.0, max(-1.0, cos))))
         if angle > _NORMAL_TOLERANCE:
-            problems.append(f"{contact['digit']}'s contact normal {angle:.0f}° off its closing")
+            problems.append(f"{contact.digit}'s contact normal {angle:.0f}° off its closing")
     return problems
 
 
-def _around_centre(plan: Mapping[str, Any], best: Mapping[str, Any]) -> list[str]:
+def _around_centre(plan: Plan, best: Grasp) -> list[str]:
     centres = [
-        float(f["params"]["centre"][2])
-        for f in plan.get("features", [])
-        if f.get("kind") == "sphere" and "centre" in f.get("params", {})
+        float(np.asarray(f.params["centre"])[2])
+        for f in plan.features
+        if f.kind == "sphere" and "centre" in f.params
     ]
     if not centres:
         return ["no sphere feature to compare the aperture plane with"]
-    offset = float(best["aperture_plane_z"]) - centres[0]
+    offset = best.aperture_plane_z - centres[0]
     if abs(offset) > _CENTRE_TOLERANCE:
         return [f"aperture plane {offset * 1e3:+.1f} mm from the centre's height"]
     return []
@@ -228,17 +216,17 @@ def register(subparsers: Any) -> None:
 @dataclass(frozen=True)
 class DemoRow:
     """One planned scene and task: the row's ``scene`` label, the ``task``, the ``folder``
-    (relative to the demo's output) holding its plan and figure, and the plan dictionary."""
+    (relative to the demo's output) holding its plan and figure, and the ``plan``."""
 
     scene: str
     task: str
     folder: str
-    plan: Mapping[str, Any]
+    plan: Plan
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``preshape demo`` and return the exit code."""
-    from preshape.planning import PlanOptions, plan, plan_to_dict, prepare
+    from preshape.planning import PlanOptions, plan, prepare
 
     out = Path(args.out)
     scenes = [scene for scene in SCENES if scene in args.scenes]
@@ -263,12 +251,11 @@ def run(args: argparse.Namespace) -> int:
         result = plan(
             prepared[scene], task=task, hand=hand, wrist_error=WRIST_ERROR, options=options
         )
-        data = plan_to_dict(result)
         folder = f"{scene}-{task}" + ("" if options is None else "-abduction-0")
-        write_outputs(result, data, out / folder, title=label, figures=1)
-        rows.append(DemoRow(label, task, folder, data))
-        best = _best(data)
-        found = "no grasp" if best is None else best["strategy"]
+        write_outputs(result, out / folder, title=label, figures=1)
+        rows.append(DemoRow(label, task, folder, result))
+        best = result.best
+        found = "no grasp" if best is None else best.strategy.name
         print(f"demo: {label} {task}: {found} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     summary = out / "summary.md"
     summary.write_text(summary_markdown(rows))
@@ -299,20 +286,19 @@ def summary_markdown(rows: Sequence[DemoRow]) -> str:
     for row in rows:
         scene, task, plan = row.scene, row.task, row.plan
         paper = PAPER.get((scene, task))
-        best = _best(plan)
+        best = plan.best
         figure = f"[figure]({row.folder}/{'grasp-1' if best else 'object'}.png)"
         if best is None:
             planned, closure, mu, deviation = f"no grasp ({figure})", "—", "—", "—"
         else:
-            on = digit_features(best)
+            on = best.digit_features
             planned = (
-                f"{best['strategy']}: thumb on {on['thumb']}, fingers on {on['finger1']} "
+                f"{best.strategy.name}: thumb on {on['thumb']}, fingers on {on['finger1']} "
                 f"and {on['finger2']} ({figure})"
             )
-            actual = best.get("closure", {}).get("actual")
-            closure = "—" if actual is None else f"{actual * 1e3:.1f}"
-            value = best.get("quality", {}).get("min_friction")
-            mu = "—" if value is None else f"{value:.2f}"
+            closure = f"{best.closure.actual_total * 1e3:.1f}"
+            value = best.quality.min_friction
+            mu = f"{value:.2f}" if math.isfinite(value) else "—"
             if paper is not None and paper.min_friction is not None:
                 mu += f" (paper {paper.min_friction:.2f})"
             deviation = format_deviation(best)
@@ -326,7 +312,8 @@ def summary_markdown(rows: Sequence[DemoRow]) -> str:
                 note = f"- {scene}, {task.upper()}: " + "; ".join(problems) + "."
                 if best is not None:
                     note += " Trajectories: " + "; ".join(
-                        f"{kind.upper()} {text}" for kind, text in best["trajectories"].items()
+                        f"{kind.upper()} {note.sentence}"
+                        for kind, note in best.trajectories.items()
                     )
                 notes.append(note)
         if best is None:
@@ -343,11 +330,11 @@ def summary_markdown(rows: Sequence[DemoRow]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def no_grasp_reason(plan: Mapping[str, Any], *, shown: int = 3) -> str:
+def no_grasp_reason(plan: Plan, *, shown: int = 3) -> str:
     """The failed sets of a plan without grasps and their reasons, the first ``shown``."""
-    failures = plan.get("failures", [])
+    failures = plan.failures
     if not failures:
         return "no candidate grasping set (no two features in opposition)."
-    parts = [f"{failure_label(f)}: {f['reason']}" for f in failures[:shown]]
+    parts = [f"{failure_label(f)}: {f.reason}" for f in failures[:shown]]
     more = len(failures) - shown
     return "; ".join(parts) + (f"; and {more} more set(s)." if more > 0 else ".")

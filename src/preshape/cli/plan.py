@@ -13,18 +13,17 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from preshape.cli.hand import add_hand_argument, add_wrist_error_argument
 from preshape.errors import PlanningError
-from preshape.hand import ROLES, load_hand
+from preshape.hand import load_hand
 from preshape.planning import PLANNED_TASKS
-from preshape.viz.plan import format_deviation
+from preshape.viz.plan import format_deviation, format_friction
 
 if TYPE_CHECKING:
-    from preshape.planning import Plan, PlanOptions
+    from preshape.planning import Failure, Plan, PlanOptions
 
 #: Default output folder of ``preshape plan``.
 DEFAULT_OUT = "plan-out"
@@ -72,12 +71,11 @@ def run(args: argparse.Namespace) -> int:
     from preshape.planning import plan_to_dict
 
     result = plan_input(args.input, task=args.task, hand=args.hand, wrist_error=args.wrist_error)
-    data = plan_to_dict(result)
-    written = write_outputs(result, data, Path(args.out), title=args.input)
+    written = write_outputs(result, Path(args.out), title=args.input)
     if args.json:
-        print(json.dumps(data, indent=2))
+        print(json.dumps(plan_to_dict(result), indent=2))
         return 0
-    print(plan_table(data))
+    print(plan_table(result))
     for path in written:
         print(f"wrote {path}")
     return 0
@@ -92,26 +90,23 @@ def plan_input(
     return plan(text, task=task, hand=load_hand(hand), wrist_error=wrist_error, options=options)
 
 
-def write_outputs(
-    result: Plan, data: Mapping[str, Any], out: Path, *, title: str, figures: int = FIGURES
-) -> list[Path]:
-    """Write ``data`` (``result``'s plan file content) as ``plan.json`` and figures of the best
-    ``figures`` grasps (or of the object alone when there is none) into ``out``; return the
-    paths written."""
-    from preshape.planning import write_plan_data
+def write_outputs(result: Plan, out: Path, *, title: str, figures: int = FIGURES) -> list[Path]:
+    """Write ``result`` as ``plan.json`` and figures of its best ``figures`` grasps (or of the
+    object alone when there is none) into ``out``; return the paths written."""
+    from preshape.planning import write_plan
     from preshape.viz.plan import plan_figure
 
     make_folder(out)
     written = [out / "plan.json"]
-    write_plan_data(written[0], data)
+    write_plan(written[0], result)
     features = tuple(result.features)
-    grasps = data["grasps"][:figures]
-    for rank in range(len(grasps)):
+    shown = min(figures, len(result.grasps))
+    for rank in range(shown):
         path = out / f"grasp-{rank + 1}.png"
-        written.append(plan_figure(data, path, grasp=rank, features=features, title=title))
-    if not grasps:
+        written.append(plan_figure(result, path, grasp=rank, features=features, title=title))
+    if not shown:
         written.append(
-            plan_figure(data, out / "object.png", grasp=None, features=features, title=title)
+            plan_figure(result, out / "object.png", grasp=None, features=features, title=title)
         )
     return written
 
@@ -127,12 +122,13 @@ def make_folder(out: Path) -> None:
         ) from None
 
 
-def plan_table(data: Mapping[str, Any]) -> str:
-    """The grasps of a plan dictionary as a table in mm, then the failures' reasons and the
-    time each stage took."""
-    grasps, failures = data["grasps"], data["failures"]
-    task = str(data["task"]).upper()
-    lines = [f"{task} task: {len(grasps)} grasp(s), {len(failures)} failed set(s)"]
+def plan_table(result: Plan) -> str:
+    """The grasps of a plan as a table in mm, then the failures' reasons and the time each
+    stage took."""
+    grasps, failures = result.grasps, result.failures
+    lines = [
+        f"{result.task.value.upper()} task: {len(grasps)} grasp(s), {len(failures)} failed set(s)"
+    ]
     if grasps:
         lines.append(
             f"  {'#':>2}  {'strategy':<22s} {'thumb':>5s} {'finger1':>7s} {'finger2':>7s}"
@@ -140,20 +136,18 @@ def plan_table(data: Mapping[str, Any]) -> str:
         )
         lines.append(f"  {'':>2}  {'':<22s} {'':>5s} {'':>7s} {'':>7s}  {'(mm)':>9s} {'(mm)':>7s}")
     for rank, grasp in enumerate(grasps, start=1):
-        on = digit_features(grasp)
-        closure = grasp["closure"]
-        mu = grasp["quality"]["min_friction"]
-        deviation = format_deviation(grasp)
+        on = grasp.digit_features
+        closure = grasp.closure
         lines.append(
-            f"  {rank:>2}  {grasp['strategy']:<22s} {on['thumb']:>5s} {on['finger1']:>7s} "
-            f"{on['finger2']:>7s}  {1e3 * closure['projected']:>9.1f} "
-            f"{1e3 * closure['actual']:>7.1f}  {'n/a' if mu is None else f'{mu:.2f}':>5s}  "
-            f"{deviation:>11s}"
+            f"  {rank:>2}  {grasp.strategy.name:<22s} {on['thumb']:>5d} {on['finger1']:>7d} "
+            f"{on['finger2']:>7d}  {1e3 * closure.projected_total:>9.1f} "
+            f"{1e3 * closure.actual_total:>7.1f}  {format_friction(grasp):>5s}  "
+            f"{format_deviation(grasp):>11s}"
         )
     for failure in failures:
-        lines.append(f"  failed {failure_label(failure)}: {failure['reason']}")
-    timings = data.get("timings")
-    if timings and "total" in timings:
+        lines.append(f"  failed {failure_label(failure)}: {failure.reason}")
+    timings = result.timings
+    if "total" in timings:
         stages = ", ".join(
             f"{stage} {1e3 * timings[stage]:.0f} ms"
             for stage in ("sensing", "segmentation", "planning")
@@ -163,13 +157,7 @@ def plan_table(data: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def digit_features(grasp: Mapping[str, Any]) -> dict[str, str]:
-    """The feature id of each digit of a plan grasp, as text."""
-    features = grasp["digit_features"]
-    return {role: str(features[role]) for role in ROLES}
-
-
-def failure_label(failure: Mapping[str, Any]) -> str:
+def failure_label(failure: Failure) -> str:
     """A failed set of a plan as ``set thumb 0, fingers 1 + 2``."""
-    on = {role: str(failure[role]) for role in ROLES}
-    return f"set thumb {on['thumb']}, fingers {on['finger1']} + {on['finger2']}"
+    thumb, finger1, finger2 = failure.grasping_set.ids
+    return f"set thumb {thumb}, fingers {finger1} + {finger2}"

@@ -50,7 +50,6 @@ def run(args: argparse.Namespace) -> int:
     parse_wrist_error(args.wrist_error, name="--wrist-error", error=SimError)
     # Headless offscreen rendering; must be chosen before MuJoCo is imported.
     os.environ.setdefault("MUJOCO_GL", "egl")
-    import numpy as np
 
     from preshape.planning import read_plan
     from preshape.sim import grasp_from_plan, load_object, make_simulation
@@ -61,8 +60,7 @@ def run(args: argparse.Namespace) -> int:
         plan = read_plan(args.plan)
     except PlanningError as error:
         raise SimError(str(error)) from None
-    pose = plan["input"]["T_world_object"]
-    obj = load_object(args.object, T_world_object=None if pose is None else np.array(pose))
+    obj = load_object(args.object, T_world_object=plan.input.T_world_object)
     result = verify(
         plan,
         obj,

@@ -38,7 +38,7 @@ def load_hand(name_or_path: str | Path) -> Hand:
     """Load a built-in hand by name (:data:`BUILTIN_HANDS`) or a ``.toml`` / ``.json`` file."""
     text = str(name_or_path)
     if text in BUILTIN_HANDS:
-        return _builtin(text)
+        return builtin_hand(text)
     path = Path(text)
     if path.suffix not in (".toml", ".json"):
         raise HandError(
@@ -51,7 +51,9 @@ def load_hand(name_or_path: str | Path) -> Hand:
 
 # A built-in hand's file ships with the package and its Hand is read-only: read it once.
 @functools.lru_cache(maxsize=len(BUILTIN_HANDS))
-def _builtin(name: str) -> Hand:
+def builtin_hand(name: str) -> Hand:
+    """The built-in hand ``name`` (one of :data:`BUILTIN_HANDS`), read from the package once
+    and kept (``builtin_hand.cache_clear()`` forgets it)."""
     source = resources.files("preshape.hand").joinpath("builtin", f"{name}.toml")
     return hand_from_dict(tomllib.loads(source.read_text(encoding="utf-8")))
 

@@ -78,13 +78,14 @@ def digit_frames(hand: Hand, abduction: ArrayLike) -> tuple[FloatArray, FloatArr
     """
     delta = np.asarray(abduction, dtype=float)
     if delta.ndim == 0:
-        return _frames_at(hand, float(delta))
+        return frames_at(hand, float(delta))
     return _frames(hand, delta)
 
 
 # A plan asks for the frames of a few abductions many times over.
 @lru_cache(maxsize=64)
-def _frames_at(hand: Hand, abduction: float) -> tuple[FloatArray, FloatArray]:
+def frames_at(hand: Hand, abduction: float) -> tuple[FloatArray, FloatArray]:
+    """:func:`digit_frames` of one abduction (rad), read-only, kept for the next call."""
     bases, u = _frames(hand, np.asarray(abduction))
     return read_only(bases), read_only(u)
 

@@ -7,8 +7,8 @@ several tasks;
 :func:`plan_features` from graspable features. A :class:`Plan` holds the ranked
 :class:`Grasp` values and the :class:`Failure` of every set that gave none;
 :func:`plan_to_dict` / :func:`write_plan` (:func:`write_plan_data` for the dict) /
-:func:`read_plan` give the plan file
-(``"schema": "preshape.plan/1"``).
+:func:`read_plan` (:func:`read_plan_data` for the dict, :func:`plan_from_dict` from it) give
+the plan file (``"schema": "preshape.plan/1"``) and take it back into a :class:`Plan`.
 
 The modules, in the order a plan goes through them: ``inputs`` (the task, the hand, and
 :func:`prepare`), ``wrist_error`` (the error box and its corner poses), ``obstacles`` (the
@@ -27,9 +27,12 @@ no first try grasped, tried again), ``ranking``, ``result`` (the plan's values),
 from preshape.planning.inputs import prepare
 from preshape.planning.options import PlanOptions
 from preshape.planning.planfile import (
+    RecordedFeature,
     joint_values,
+    plan_from_dict,
     plan_to_dict,
     read_plan,
+    read_plan_data,
     write_plan,
     write_plan_data,
 )
@@ -39,6 +42,8 @@ from preshape.planning.reasons import (
     FailureKind,
     NoGrasp,
     NoteKind,
+    RecordedNote,
+    RecordedReason,
     Rejection,
     RejectionKind,
     TrajectoryNote,
@@ -76,6 +81,9 @@ __all__ = [
     "PlanOptions",
     "Prepared",
     "Quality",
+    "RecordedFeature",
+    "RecordedNote",
+    "RecordedReason",
     "Rejection",
     "RejectionKind",
     "TrajectoryNote",
@@ -84,9 +92,11 @@ __all__ = [
     "joint_values",
     "plan",
     "plan_features",
+    "plan_from_dict",
     "plan_to_dict",
     "prepare",
     "read_plan",
+    "read_plan_data",
     "validate_plan",
     "write_plan",
     "write_plan_data",

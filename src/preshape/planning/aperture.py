@@ -26,7 +26,7 @@ from preshape.arrays import FloatArray
 from preshape.hand import ROLES, Hand, digit_frames
 from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import PreshapeTable
-from preshape.planning.sets import FeatureLike, GraspingSet, prepared
+from preshape.planning.sets import FeatureLike, GraspingSet, cached
 
 _MAX_CUT_POINTS = 40
 
@@ -71,7 +71,7 @@ def _cut_curve(
     """The cut curve of ``feature`` at ``height`` (m): its points within ``options.slab`` of
     the plane whose normals lie within ``options.max_tilt`` of it, ordered along the curve
     and thinned to at most ``_MAX_CUT_POINTS``."""
-    data = prepared(feature)
+    data = cached(feature)
     points, normals = data.points, data.normals
     keep = np.abs(points[:, 2] - height) <= options.slab
     keep &= data.tilt <= options.max_tilt

@@ -82,7 +82,7 @@ def _ground_gap(
     return gap
 
 
-def _box_distance(a: FloatArray, h: FloatArray, low: FloatArray, high: FloatArray) -> FloatArray:
+def box_distance(a: FloatArray, h: FloatArray, low: FloatArray, high: FloatArray) -> FloatArray:
     """Distance (m) in the digit's plane from points (a, h) to the boxes ``low``..``high``
     (..., 2) broadcast against them: 0 inside."""
     da = np.maximum(np.maximum(low[..., 0] - a, a - high[..., 0]), 0.0)
@@ -91,9 +91,9 @@ def _box_distance(a: FloatArray, h: FloatArray, low: FloatArray, high: FloatArra
     return distance
 
 
-def _in_box(a: FloatArray, h: FloatArray, low: FloatArray, high: FloatArray) -> BoolArray:
+def in_box(a: FloatArray, h: FloatArray, low: FloatArray, high: FloatArray) -> BoolArray:
     """Whether points (a, h) lie in the boxes ``low``..``high`` (..., 2): where
-    :func:`_box_distance` is 0, by comparisons alone."""
+    :func:`box_distance` is 0, by comparisons alone."""
     inside: BoolArray = (
         (a >= low[..., 0]) & (a <= high[..., 0]) & (h >= low[..., 1]) & (h <= high[..., 1])
     )
@@ -197,7 +197,7 @@ def _sweep(
     low, high = plane.min(axis=2) - grow, plane.max(axis=2) + grow  # (K, D, 2)
     digits = slabs.group % D
     slabs = slabs.subset(
-        _in_box(slabs.a, slabs.h, low.min(axis=0)[digits], high.max(axis=0)[digits])
+        in_box(slabs.a, slabs.h, low.min(axis=0)[digits], high.max(axis=0)[digits])
     )
     digit = slabs.group % D
     hits = np.zeros((G, samples), dtype=bool)
@@ -228,9 +228,9 @@ def _sweep(
         lo, hi = low[ks][:, d], high[ks][:, d]  # (k, n, 2)
         a, h = slabs.a[entries], slabs.h[entries]
         if any_touch:
-            row, col = np.nonzero(_in_box(a, h, lo, hi))
+            row, col = np.nonzero(in_box(a, h, lo, hi))
         else:
-            box = _box_distance(a, h, lo, hi)  # (k, n)
+            box = box_distance(a, h, lo, hi)  # (k, n)
             least[ks[:, None], entries] = box
             row, col = np.nonzero(box == 0.0)
         k, e = ks[row], entries[col]

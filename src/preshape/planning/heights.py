@@ -22,7 +22,7 @@ from preshape.arrays import FloatArray
 from preshape.hand import Hand
 from preshape.planning.obstacles import Obstacles
 from preshape.planning.options import PlanOptions
-from preshape.planning.sets import FeatureLike, prepared
+from preshape.planning.sets import FeatureLike, cached
 
 #: Points a cut curve needs, at each height of the set's features.
 MIN_CUT_POINTS = 3
@@ -32,7 +32,7 @@ def height_range(
     features: list[FeatureLike], hand: Hand, *, options: PlanOptions, ground_z: float = 0.0
 ) -> tuple[float, float]:
     """Heights (m) at which the aperture plane cuts every feature with tips above the ground."""
-    heights = [prepared(f).by_height[0] for f in features]
+    heights = [cached(f).by_height[0] for f in features]
     lows = [float(z[0]) for z in heights]
     highs = [float(z[-1]) for z in heights]
     return max([*lows, lowest_plane(hand, ground_z=ground_z, options=options)]), min(highs)
@@ -110,7 +110,7 @@ def choose_height(
     for i, f in enumerate(features):
         # The points within the slab of a height are a run of the points sorted by height:
         # count and sum them by the run's ends.
-        z, total = prepared(f).by_height
+        z, total = cached(f).by_height
         begin, end = _slab_runs(z, heights, options.slab)
         counts = end - begin
         valid &= counts >= MIN_CUT_POINTS

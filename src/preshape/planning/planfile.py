@@ -16,7 +16,14 @@ normal); ``timings`` (seconds per stage); ``grasps``, best first; ``failures`` (
 (``min_friction`` in the contacts' plane, null when no friction suffices; ``force_closure``
 and ``epsilon`` in 3-D; ``friction``), ``task_deviation``, ``trajectories`` (a note per
 trajectory tried, a sentence that begins "chosen: ", "not chosen: " or "rejected: " and says
-why; :func:`note_kind` reads which) and ``score`` (lower ranks first). SI units throughout.
+why) and ``score`` (lower ranks first). SI units throughout.
+
+:func:`read_plan` gives a file back as the :class:`~preshape.planning.Plan` it was written
+from, with what the file keeps: each feature's summary (:class:`RecordedFeature`, its
+centroid and mean normal for points), the notes' and failures' sentences
+(:class:`~preshape.planning.reasons.RecordedNote`,
+:class:`~preshape.planning.reasons.RecordedReason`); :func:`read_plan_data` gives the
+validated dictionary.
 """
 
 from __future__ import annotations
@@ -24,19 +31,39 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from preshape.arrays import FloatArray
 from preshape.errors import PlanningError
 from preshape.files import read_json
-from preshape.hand import ROLES, Hand, hand_to_dict
+from preshape.hand import (
+    ROLES,
+    Hand,
+    Preshape,
+    Strategy,
+    TrajectoryKind,
+    hand_from_dict,
+    hand_to_dict,
+)
 from preshape.planning.planschema import SCHEMA, validate_plan
-from preshape.planning.reasons import NoteKind
-from preshape.planning.result import Grasp, JointState, Plan
-from preshape.planning.sets import FeatureLike
+from preshape.planning.reasons import NoteKind, RecordedNote, RecordedReason
+from preshape.planning.result import (
+    Closure,
+    Contact,
+    Failure,
+    Grasp,
+    JointState,
+    Leeway,
+    Plan,
+    PlanInput,
+    Quality,
+)
+from preshape.planning.sets import FeatureLike, GraspingSet
 
 
 def _floats(array: Any) -> Any:
@@ -64,10 +91,36 @@ def _joints(state: JointState, roles: Mapping[str, int]) -> dict[str, Any]:
     return out
 
 
+@dataclass(frozen=True, eq=False)
+class RecordedFeature:
+    """A feature as a plan file keeps it: ``id``, ``kind``, ``params``, ``area`` (m²), its
+    ``centroid`` (3,) m and mean outward unit ``normal`` (3,); its ``points`` and
+    ``normals`` (1, 3) are the centroid and mean normal, the file holding no member points."""
+
+    id: int
+    kind: str
+    params: Mapping[str, FloatArray | float]
+    area: float
+    centroid: FloatArray
+    normal: FloatArray
+
+    @property
+    def points(self) -> FloatArray:
+        return self.centroid[None]
+
+    @property
+    def normals(self) -> FloatArray:
+        return self.normal[None]
+
+
 def _feature(feature: FeatureLike) -> dict[str, Any]:
-    points = np.asarray(feature.points, dtype=float)
-    normal = np.asarray(feature.normals, dtype=float).mean(axis=0)
-    normal = normal / max(float(np.linalg.norm(normal)), 1e-12)
+    if isinstance(feature, RecordedFeature):
+        # Already the summary: normalising its normal again could move the last bits.
+        centroid, normal = feature.centroid, feature.normal
+    else:
+        centroid = np.asarray(feature.points, dtype=float).mean(axis=0)
+        normal = np.asarray(feature.normals, dtype=float).mean(axis=0)
+        normal = normal / max(float(np.linalg.norm(normal)), 1e-12)
     params = {
         key: (_floats(value) if np.ndim(value) else float(value))
         for key, value in feature.params.items()
@@ -77,7 +130,7 @@ def _feature(feature: FeatureLike) -> dict[str, Any]:
         "kind": str(feature.kind),
         "params": params,
         "area": float(feature.area),
-        "centroid": _floats(points.mean(axis=0)),
+        "centroid": _floats(centroid),
         "normal": _floats(normal),
     }
 
@@ -125,15 +178,6 @@ def _grasp(grasp: Grasp, roles: Mapping[str, int]) -> dict[str, Any]:
         "trajectories": {kind: note.sentence for kind, note in grasp.trajectories.items()},
         "score": float(grasp.score),
     }
-
-
-def note_kind(grasp: Mapping[str, Any], trajectory: str) -> NoteKind | None:
-    """What a plan file grasp's note on ``trajectory`` (``"proximal"`` or ``"distal"``) says
-    became of it, read from the sentence's documented beginning ("chosen: ", "not chosen: "
-    or "rejected: "); None where the grasp has no such note. The one reader of a note's
-    prose: the planner's own code reads :class:`~preshape.planning.reasons.NoteKind`."""
-    note = str(grasp.get("trajectories", {}).get(trajectory, ""))
-    return next((kind for kind in NoteKind if note.startswith(f"{kind.value}: ")), None)
 
 
 def joint_values(hand: Hand, joints: Mapping[str, Any]) -> tuple[np.ndarray, float]:
@@ -202,6 +246,117 @@ def write_plan_data(path: str | Path, data: Mapping[str, Any]) -> None:
         ) from None
 
 
-def read_plan(path: str | Path) -> dict[str, Any]:
+def read_plan_data(path: str | Path) -> dict[str, Any]:
     """Read and validate a plan file; returns its content as a dict."""
     return validate_plan(read_json(path, error=PlanningError, what="plan file"))
+
+
+def read_plan(path: str | Path) -> Plan:
+    """Read and validate a plan file; returns the plan it holds (:func:`plan_from_dict`)."""
+    return plan_from_dict(read_plan_data(path))
+
+
+def plan_from_dict(data: Mapping[str, Any]) -> Plan:
+    """The :class:`~preshape.planning.Plan` of a plan file's content, validated first
+    (:func:`~preshape.planning.planschema.validate_plan`); what the file does not keep is
+    described in the module docstring. ``plan_to_dict(plan_from_dict(d))`` gives ``d`` back."""
+    data = validate_plan(data)
+    hand = hand_from_dict(data["hand"])
+    source = data["input"]
+    T = source["T_world_object"]
+    return Plan(
+        input=PlanInput(
+            kind=source["kind"],
+            source=source["source"],
+            T_world_object=None if T is None else np.array(T, dtype=float),
+            n_views=source["n_views"],
+            n_points=source["n_points"],
+        ),
+        hand=hand,
+        task=Preshape.parse(data["task"]),
+        wrist_error=_triple(data["wrist_error"]),
+        features=tuple(_recorded_feature(f) for f in data["features"]),
+        timings=dict(data["timings"]),
+        grasps=tuple(_recorded_grasp(hand, g) for g in data["grasps"]),
+        failures=tuple(
+            Failure(_grasping_set(f), RecordedReason(f["reason"])) for f in data["failures"]
+        ),
+    )
+
+
+def _triple(values: Any) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in values)
+    return x, y, z
+
+
+def _grasping_set(ids: Mapping[str, Any]) -> GraspingSet:
+    return GraspingSet(*(int(ids[role]) for role in ROLES))
+
+
+def _recorded_feature(entry: Mapping[str, Any]) -> RecordedFeature:
+    return RecordedFeature(
+        id=int(entry["id"]),
+        kind=str(entry["kind"]),
+        params={
+            key: np.array(value, dtype=float) if isinstance(value, list) else float(value)
+            for key, value in entry["params"].items()
+        },
+        area=float(entry["area"]),
+        centroid=np.array(entry["centroid"], dtype=float),
+        normal=np.array(entry["normal"], dtype=float),
+    )
+
+
+def _noted(sentence: str) -> NoteKind:
+    kind = NoteKind.of(sentence)
+    assert kind is not None  # validate_plan checked every note's beginning
+    return kind
+
+
+def _recorded_grasp(hand: Hand, entry: Mapping[str, Any]) -> Grasp:
+    digits = entry["closure"]["digits"]
+    quality, leeway = entry["quality"], entry["leeway"]
+    mu = quality["min_friction"]
+    return Grasp(
+        strategy=Strategy(
+            Preshape.parse(entry["preshape"]), TrajectoryKind.parse(entry["trajectory"])
+        ),
+        grasping_set=_grasping_set(entry["digit_features"]),
+        wrist_pose=np.array(entry["wrist_pose"]["matrix"], dtype=float),
+        aperture_plane_z=float(entry["aperture_plane_z"]),
+        joints={
+            name: JointState(*joint_values(hand, state)) for name, state in entry["joints"].items()
+        },
+        contacts=tuple(
+            Contact(
+                digit=c["digit"],
+                point=np.array(c["point"], dtype=float),
+                normal=np.array(c["normal"], dtype=float),
+                feature=int(c["feature"]),
+                link=int(c["link"]),
+            )
+            for c in entry["contacts"]
+        ),
+        closure=Closure(
+            projected={role: float(digits[role]["projected"]) for role in ROLES},
+            actual={role: float(digits[role]["actual"]) for role in ROLES},
+            projected_total=float(entry["closure"]["projected"]),
+            actual_total=float(entry["closure"]["actual"]),
+        ),
+        leeway=Leeway(
+            clearance=float(leeway["clearance"]),
+            wrist_error=_triple(leeway["wrist_error"]),
+            travel=float(leeway["travel"]),
+        ),
+        quality=Quality(
+            min_friction=math.inf if mu is None else float(mu),
+            force_closure=bool(quality["force_closure"]),
+            epsilon=float(quality["epsilon"]),
+            friction=float(quality["friction"]),
+        ),
+        task_deviation=float(entry["task_deviation"]),
+        trajectories={
+            kind: RecordedNote(_noted(note), note) for kind, note in entry["trajectories"].items()
+        },
+        score=float(entry["score"]),
+    )

@@ -36,8 +36,8 @@ from preshape.planning.reasons import FailureKind, NoGrasp
 from preshape.planning.result import Failure, Grasp, Plan, PlanInput, Prepared
 from preshape.planning.retries import retry_sets
 from preshape.planning.sets import (
+    CachedFeature,
     FeatureLike,
-    PreparedFeature,
     candidate_sets,
     check_features,
 )
@@ -114,7 +114,7 @@ def plan_features(
         adopt=opts.adopt,
     )
     _check_size(features, obstacles, scene, the_hand, options=opts)
-    by_id: dict[int, FeatureLike] = {int(f.id): PreparedFeature(f) for f in features}
+    by_id: dict[int, FeatureLike] = {int(f.id): CachedFeature(f) for f in features}
     sets = candidate_sets(list(by_id.values()), options=opts)
     grasps: list[Grasp] = []
     failures: list[Failure] = []

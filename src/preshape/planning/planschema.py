@@ -14,6 +14,7 @@ from scipy.spatial.transform import Rotation
 from preshape.errors import HandError, PlanningError
 from preshape.files import finite_number, shown
 from preshape.hand import ROLES, Hand, apply_coupling, hand_from_dict
+from preshape.planning.reasons import NoteKind
 from preshape.segmentation.models import Kind
 from preshape.sensing.scan import MAX_COORDINATE
 
@@ -196,6 +197,16 @@ def _pose_check(value: Any, path: str) -> None:
         )
 
 
+def _notes(value: Any, path: str) -> None:
+    _map_of(_str_check)(value, path)
+    for kind, note in value.items():
+        if kind not in ("proximal", "distal"):
+            raise _fail(f"{path}.{kind}", "a note on 'proximal' or 'distal'", note)
+        if NoteKind.of(note) is None:
+            begins = ", ".join(f"'{k.value}: '" for k in NoteKind)
+            raise _fail(f"{path}.{kind}", f"a sentence beginning {begins}", note)
+
+
 _JOINT_STATE = _record(
     {
         "thumb": _vector(None),
@@ -251,7 +262,7 @@ _GRASP = _record(
             }
         ),
         "task_deviation": _non_negative,
-        "trajectories": _map_of(_str_check),
+        "trajectories": _notes,
         "score": _number_check,
     }
 )

@@ -121,12 +121,14 @@ def feasible(hand: Hand, q: FloatArray) -> NDArray[np.bool_]:
 def preshape_table(hand: Hand, task: Preshape | str, *, grid: int = 161) -> PreshapeTable:
     """Tabulate the ``task`` preshape of ``hand`` on ``grid`` samples per free joint; the
     table's arrays are read-only."""
-    return _table(hand, Preshape.parse(task), grid)
+    return tabulate(hand, Preshape.parse(task), grid)
 
 
 # A plan asks for the same few tables every time; they are read-only, so one serves all.
 @lru_cache(maxsize=8)
-def _table(hand: Hand, preshape: Preshape, grid: int) -> PreshapeTable:
+def tabulate(hand: Hand, preshape: Preshape, grid: int) -> PreshapeTable:
+    """The table :func:`preshape_table` gives, kept for the next call with the same hand,
+    preshape and grid (``tabulate.__wrapped__`` computes it afresh)."""
     free = list(hand.free_joints)
     count = grid if len(free) > 1 else grid * 25
     axes = [np.linspace(hand.lower[i], hand.upper[i], count) for i in free]

@@ -3,7 +3,9 @@ why a trajectory was rejected (:class:`Rejection`) and why a grasping set gave n
 (:class:`NoGrasp`).
 
 Each holds a kind (an enum) and its numbers (SI), and makes from them the sentence the plan
-file stores (``sentence``): code that needs the kind reads the kind, never the sentence.
+file stores (``sentence``): code that needs the kind reads the kind, never the sentence. A
+plan file read back keeps the sentences only: :class:`RecordedNote` (a note's kind and
+sentence) and :class:`RecordedReason` (a failure's sentence) stand in for the values.
 """
 
 from __future__ import annotations
@@ -90,6 +92,13 @@ class NoteKind(Enum):
     NOT_CHOSEN = "not chosen"
     REJECTED = "rejected"
 
+    @classmethod
+    def of(cls, sentence: str) -> NoteKind | None:
+        """The kind a note's ``sentence`` names by its documented beginning ("chosen: ",
+        "not chosen: " or "rejected: "), None for any other text: the one reader of a note's
+        prose, for a plan file read back."""
+        return next((kind for kind in cls if sentence.startswith(f"{kind.value}: ")), None)
+
 
 @dataclass(frozen=True)
 class Retried:
@@ -162,6 +171,19 @@ class TrajectoryNote:
                 body = f"{closure}, {relation} than {_closure_of(self.chosen)}, but {body}"
         retried = self.retried.sentence if self.retried is not None else ""
         return f"{self.kind.value}: {body}{retried}"
+
+
+@dataclass(frozen=True)
+class RecordedNote:
+    """A trajectory's note read back from a plan file: its ``kind`` and the ``sentence`` the
+    file keeps (the numbers stay in the sentence)."""
+
+    kind: NoteKind
+    sentence: str
+
+
+#: A trajectory's note: the planner's value, or one read back from a plan file.
+Note = TrajectoryNote | RecordedNote
 
 
 def _closure_of(chosen: tuple[TrajectoryKind, float]) -> str:
@@ -244,3 +266,12 @@ class NoGrasp:
         else:
             text = _FORMAT.format(_FAILURES[self.kind], **self.numbers)
         return text + (self.ground.sentence if self.ground is not None else "")
+
+
+@dataclass(frozen=True)
+class RecordedReason:
+    """Why a grasping set gave no grasp, read back from a plan file: the ``sentence`` it
+    keeps; the file does not record the kind (``kind`` is None)."""
+
+    sentence: str
+    kind: None = None

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from preshape.arrays import FloatArray
 from preshape.hand import ROLES, Hand, Preshape, Strategy
-from preshape.planning.reasons import FailureKind, NoGrasp, TrajectoryNote
+from preshape.planning.reasons import FailureKind, NoGrasp, Note, RecordedReason
 from preshape.planning.sets import FeatureLike, GraspingSet
 from preshape.sensing.scan import ScanSet
 
@@ -93,7 +93,7 @@ class Grasp:
     leeway: Leeway
     quality: Quality
     task_deviation: float
-    trajectories: Mapping[str, TrajectoryNote]
+    trajectories: Mapping[str, Note]
     score: float
 
     @property
@@ -104,14 +104,15 @@ class Grasp:
 
 @dataclass(frozen=True)
 class Failure:
-    """A grasping set that gave no grasp, and why (``why``)."""
+    """A grasping set that gave no grasp, and why (``why``; a plan file read back keeps the
+    sentence only)."""
 
     grasping_set: GraspingSet
-    why: NoGrasp
+    why: NoGrasp | RecordedReason
 
     @property
-    def kind(self) -> FailureKind:
-        """The kind of reason."""
+    def kind(self) -> FailureKind | None:
+        """The kind of reason (None for a plan file read back)."""
         return self.why.kind
 
     @property

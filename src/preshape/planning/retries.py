@@ -22,14 +22,14 @@ from preshape.planning.context import PlanContext
 from preshape.planning.heights import height_range
 from preshape.planning.one_set import SetOutcome, plan_set
 from preshape.planning.options import PlanOptions
-from preshape.planning.reasons import GroundNote, NoGrasp, Retried
+from preshape.planning.reasons import GroundNote, NoGrasp, Retried, TrajectoryNote
 from preshape.planning.result import Grasp
 from preshape.planning.sets import (
     FeatureLike,
     GraspingSet,
+    cached,
     cut_counts,
     opposed_counts,
-    prepared,
 )
 
 
@@ -145,7 +145,7 @@ def opposed_heights(
     grid = np.arange(low, high + 1e-9, options.height_step)
     grid = grid[np.abs(grid - first) >= options.height_step]
     cuts = {
-        fid: cut_counts(prepared(features[fid]), grid, slab=options.slab, max_tilt=options.max_tilt)
+        fid: cut_counts(cached(features[fid]), grid, slab=options.slab, max_tilt=options.max_tilt)
         for fid in dict.fromkeys(gset.ids)
     }
     ok = np.ones(len(grid), dtype=bool)
@@ -336,5 +336,7 @@ def _retry_thumb(failed: FailedSet, context: PlanContext) -> Grasp | RetriesFail
 def _noted(grasp: Grasp, retried: Retried) -> Grasp:
     """``grasp`` with how it was ``retried`` added to its chosen trajectory's note."""
     kind = grasp.strategy.trajectory.value
-    note = replace(grasp.trajectories[kind], retried=retried)
+    chosen = grasp.trajectories[kind]
+    assert isinstance(chosen, TrajectoryNote)  # the planner's own grasp, not one read back
+    note = replace(chosen, retried=retried)
     return replace(grasp, trajectories={**grasp.trajectories, kind: note})

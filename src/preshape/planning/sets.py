@@ -63,7 +63,7 @@ class FeatureLike(Protocol):
 
 
 @dataclass(frozen=True, eq=False)
-class PreparedFeature:
+class CachedFeature:
     """A feature with the arrays the planner derives from its points and normals, each
     computed on first use and then kept: the planner reads them for every set, height and
     retry of a plan. It is a :class:`FeatureLike` itself."""
@@ -129,9 +129,9 @@ class PreparedFeature:
         return z[order], np.concatenate([[0.0], np.cumsum(tilt[order])])
 
 
-def prepared(feature: FeatureLike) -> PreparedFeature:
-    """``feature`` as a :class:`PreparedFeature` (itself when it is one)."""
-    return feature if isinstance(feature, PreparedFeature) else PreparedFeature(feature)
+def cached(feature: FeatureLike) -> CachedFeature:
+    """``feature`` as a :class:`CachedFeature` (itself when it is one)."""
+    return feature if isinstance(feature, CachedFeature) else CachedFeature(feature)
 
 
 @dataclass(frozen=True)
@@ -195,7 +195,7 @@ def horizontal_normal(feature: FeatureLike) -> tuple[FloatArray, float]:
     return direction, tilt
 
 
-def azimuth_counts(feature: PreparedFeature, *, max_tilt: float) -> NDArray[np.int64]:
+def azimuth_counts(feature: CachedFeature, *, max_tilt: float) -> NDArray[np.int64]:
     """(B,) int, how many of the feature's unit normals lie within ``max_tilt`` (rad) of the
     horizontal plane, per azimuth bin of :data:`AZIMUTH_BINS` (bin k starts at 2πk / B)."""
     bins = feature.azimuth_bins[feature.tilt <= max_tilt]
@@ -204,7 +204,7 @@ def azimuth_counts(feature: PreparedFeature, *, max_tilt: float) -> NDArray[np.i
 
 
 def cut_counts(
-    feature: PreparedFeature, heights: FloatArray, *, slab: float, max_tilt: float
+    feature: CachedFeature, heights: FloatArray, *, slab: float, max_tilt: float
 ) -> NDArray[np.int64]:
     """(H, B) int, per height of ``heights`` (H,) m the azimuth histogram of the normals of
     the feature's cut curve there.
@@ -254,7 +254,7 @@ def candidate_sets(
     check_features(features)
     info = {int(f.id): horizontal_normal(f) for f in features}
     centroid = {int(f.id): np.asarray(f.points, dtype=float).mean(axis=0) for f in features}
-    counts = {int(f.id): azimuth_counts(prepared(f), max_tilt=opts.max_tilt) for f in features}
+    counts = {int(f.id): azimuth_counts(cached(f), max_tilt=opts.max_tilt) for f in features}
     usable = [fid for fid, c in counts.items() if np.any(c >= MIN_BIN_POINTS)]
     curved = [int(f.id) for f in features if f.kind in CURVED_KINDS]
 

@@ -14,7 +14,7 @@ from preshape.segmentation.features import Feature, build_feature, fingertip_ope
 from preshape.segmentation.growing import Patch, grow_view
 from preshape.segmentation.merging import merge_patches
 from preshape.segmentation.options import SegmentOptions
-from preshape.segmentation.view import ViewData, prepare_view
+from preshape.segmentation.view import ViewData, view_data
 from preshape.sensing.scan import PointCloud, RangeScan, ScanSet
 
 
@@ -78,7 +78,7 @@ def segment(
     patches: list[Patch] = []
     for scan in scans:
         t0 = time.perf_counter()
-        view = prepare_view(scan, options)
+        view = view_data(scan, options)
         t1 = time.perf_counter()
         patches.extend(grow_view(view, options))
         timings["prepare"] += t1 - t0

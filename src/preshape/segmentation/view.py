@@ -116,7 +116,7 @@ def smoothing_for(relative_noise: float, options: SegmentOptions) -> float:
     return sigma
 
 
-def prepare_view(scan: RangeScan, options: SegmentOptions) -> ViewData:
+def view_data(scan: RangeScan, options: SegmentOptions) -> ViewData:
     """Points, normals, curvature and masks of one view (orthographic or pinhole grid)."""
     valid = scan.valid
     if not valid.any():

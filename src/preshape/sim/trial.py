@@ -23,9 +23,8 @@ Everything is deterministic: the same grasp and wrist error give the same result
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import mujoco
 import numpy as np
@@ -34,8 +33,8 @@ from scipy.spatial.transform import Rotation
 
 from preshape.arrays import FloatArray
 from preshape.errors import SimError
-from preshape.hand import ROLES, Hand, TrajectoryKind, hand_from_dict
-from preshape.planning.planfile import joint_values
+from preshape.hand import ROLES, Hand, TrajectoryKind
+from preshape.planning.result import Plan
 from preshape.planning.wrist_error import parse_wrist_error
 from preshape.sim.model import SimOptions, joint_name, model_xml
 from preshape.sim.objects import SimObject
@@ -206,10 +205,13 @@ def make_simulation(hand: Hand, obj: SimObject, *, options: SimOptions | None = 
     )
 
 
-def grasp_from_plan(data: Mapping[str, Any], *, index: int = 0) -> tuple[Hand, PlannedGrasp]:
-    """The hand and grasp ``index`` (0 = best) of a validated plan file's content."""
-    hand = hand_from_dict(data["hand"])
-    grasps = data["grasps"]
+def grasp_from_plan(
+    plan: Plan, *, index: int = 0, start: Literal["expanded", "preshape"] = "expanded"
+) -> tuple[Hand, PlannedGrasp]:
+    """The hand and grasp ``index`` (0 = best) of ``plan``, to execute from its ``start``
+    joints: the expanded preshape, as planned, or the fitted preshape (the benchmark's
+    no-expansion ablation)."""
+    grasps = plan.grasps
     if not 0 <= index < len(grasps):
         raise SimError(
             f"grasp {index}: the plan has {len(grasps)} grasps; accepted: 0 to {len(grasps) - 1}"
@@ -217,13 +219,13 @@ def grasp_from_plan(data: Mapping[str, Any], *, index: int = 0) -> tuple[Hand, P
             else "the plan has no grasp to verify"
         )
     g = grasps[index]
-    joints, abduction = joint_values(hand, g["joints"]["expanded"])
-    return hand, PlannedGrasp(
-        strategy=str(g["strategy"]),
-        trajectory=TrajectoryKind.parse(g["trajectory"]),
-        T_world_palm=np.array(g["wrist_pose"]["matrix"], dtype=float),
-        joints=joints,
-        abduction=abduction,
+    state = g.joints[start]
+    return plan.hand, PlannedGrasp(
+        strategy=g.strategy.name,
+        trajectory=g.strategy.trajectory,
+        T_world_palm=np.array(g.wrist_pose, dtype=float),
+        joints=np.array(state.joints, dtype=float),
+        abduction=float(state.abduction),
     )
 
 

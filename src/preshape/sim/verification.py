@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from numpy.typing import ArrayLike
 
+from preshape.planning.result import Plan
 from preshape.sim.model import SimOptions
 from preshape.sim.objects import SimObject
 from preshape.sim.trial import (
@@ -48,7 +48,7 @@ class Verification:
 
 
 def verify(
-    plan: Mapping[str, Any],
+    plan: Plan,
     obj: SimObject,
     *,
     grasp: int = 0,
@@ -59,7 +59,7 @@ def verify(
     protocol: TrialProtocol | None = None,
     options: SimOptions | None = None,
 ) -> Verification:
-    """Run grasp ``grasp`` of a validated plan file's content on ``obj``: at zero error and
+    """Run grasp ``grasp`` of ``plan`` on ``obj``: at zero error and
     under ``trials`` wrist errors drawn uniformly in ±``wrist_error`` (m, scalar or (3,), palm
     frame) with ``seed``; the gravity test on every trial that held when ``gravity``."""
     hand, planned = grasp_from_plan(plan, index=grasp)

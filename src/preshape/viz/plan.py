@@ -1,6 +1,6 @@
 """Figures of planned grasps, like the paper's Figures 4–7.
 
-A figure shows one grasp of a plan file (the ``preshape.plan/1`` dictionary) in three views:
+A figure shows one grasp of a :class:`~preshape.planning.Plan` in three views:
 perspective, side and top. The object is drawn as its feature points, one colour per
 feature, with the features' boundary points in black, painted farthest first so that nearer
 surfaces cover farther ones; the hand as circles at its joints and tips and straight lines
@@ -21,7 +21,7 @@ and 7(a)).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -31,12 +31,12 @@ from numpy.typing import ArrayLike
 
 from preshape.arrays import FloatArray
 from preshape.errors import PlanningError
-from preshape.hand.io import hand_from_dict
 from preshape.hand.kinematics import digit_frames, forward_kinematics, palm_to_world
 from preshape.hand.model import Hand
+from preshape.hand.rules import Preshape
 from preshape.hand.trajectory import TrajectoryKind, trajectory
-from preshape.planning.planfile import joint_values, note_kind
 from preshape.planning.reasons import NoteKind
+from preshape.planning.result import Grasp, Plan
 from preshape.sensing.fusion import TABLE_HEIGHT
 from preshape.sensing.scan import ScanSet
 
@@ -83,41 +83,33 @@ class GraspDrawing:
     rejected_kind: str
 
 
-def plan_hand(plan: Mapping[str, Any]) -> Hand:
-    """The hand recorded in a plan dictionary (its ``hand`` entry)."""
-    if "hand" not in plan:
-        raise PlanningError("plan: missing 'hand'; expected a preshape.plan/1 dictionary")
-    return hand_from_dict(plan["hand"])
-
-
 def grasp_drawing(
-    plan: Mapping[str, Any], *, grasp: int = 0, samples: int = 60, hand: Hand | None = None
+    plan: Plan, *, grasp: int = 0, samples: int = 60, hand: Hand | None = None
 ) -> GraspDrawing:
-    """The world-frame geometry of ``plan["grasps"][grasp]``.
+    """The world-frame geometry of ``plan.grasps[grasp]``.
 
-    The tip paths follow the grasp's ``trajectory`` (:func:`preshape.hand.trajectory`) from
-    the ``expanded`` joints, each digit by its own travel to the ``grasp`` joints, in
-    ``samples`` steps. ``hand`` defaults to the plan's own.
+    The tip paths follow the grasp's trajectory (:func:`preshape.hand.trajectory`) from the
+    ``expanded`` joints, each digit by its own travel to the ``grasp`` joints, in ``samples``
+    steps. ``hand`` defaults to the plan's own.
     """
-    grasps = plan.get("grasps", [])
-    if not 0 <= grasp < len(grasps):
-        raise PlanningError(f"grasp {grasp}: expected an index in [0, {len(grasps)})")
-    entry = grasps[grasp]
-    hand = plan_hand(plan) if hand is None else hand
-    T = np.asarray(entry["wrist_pose"]["matrix"], dtype=float)
-    q_grasp, abduction = joint_values(hand, entry["joints"]["grasp"])
-    q_expanded, _ = joint_values(hand, entry["joints"]["expanded"])
-    kind = TrajectoryKind.parse(entry["trajectory"])
+    if not 0 <= grasp < len(plan.grasps):
+        raise PlanningError(f"grasp {grasp}: expected an index in [0, {len(plan.grasps)})")
+    entry = plan.grasps[grasp]
+    hand = plan.hand if hand is None else hand
+    T = entry.wrist_pose
+    final, expanded = entry.joints["grasp"], entry.joints["expanded"]
+    q_grasp, abduction, q_expanded = final.joints, final.abduction, expanded.joints
+    kind = entry.strategy.trajectory
     path = trajectory(hand, kind, q_expanded, abduction=abduction)
     travel = q_grasp[:, kind.driver] - q_expanded[:, kind.driver]
     tips = path.tips(np.linspace(0.0, 1.0, samples)[:, None] * travel)
     bases, _ = digit_frames(hand, abduction)
-    contacts = entry.get("contacts", [])
+    contacts = entry.contacts
     other = next(k for k in TrajectoryKind if k is not kind)
     rejected = np.zeros((0, hand.n_digits, 3))
-    if note_kind(entry, other.value) is NoteKind.REJECTED:
-        q_preshape, _ = joint_values(hand, entry["joints"]["preshape"])
-        closing = trajectory(hand, other, q_preshape, abduction=abduction)
+    note = entry.trajectories.get(other.value)
+    if note is not None and note.kind is NoteKind.REJECTED:
+        closing = trajectory(hand, other, entry.joints["preshape"].joints, abduction=abduction)
         rejected = palm_to_world(T, closing.tips(closing.samples(samples)))
     return GraspDrawing(
         hand=hand,
@@ -125,8 +117,8 @@ def grasp_drawing(
         expanded=palm_to_world(T, forward_kinematics(hand, q_expanded, abduction)),
         paths=palm_to_world(T, tips),
         palm=palm_to_world(T, bases),
-        contacts=np.array([c["point"] for c in contacts], dtype=float).reshape(-1, 3),
-        normals=np.array([c["normal"] for c in contacts], dtype=float).reshape(-1, 3),
+        contacts=np.array([c.point for c in contacts], dtype=float).reshape(-1, 3),
+        normals=np.array([c.normal for c in contacts], dtype=float).reshape(-1, 3),
         roles=hand.role_indices,
         rejected=rejected,
         rejected_kind=other.value if len(rejected) else "",
@@ -149,14 +141,14 @@ def view_axes(T_world_palm: ArrayLike) -> FloatArray:
 
 
 def plan_figure(
-    plan: Mapping[str, Any],
+    plan: Plan,
     path: str | Path,
     *,
     grasp: int | None = 0,
     features: Sequence[DrawnFeature] = (),
     title: str = "",
 ) -> Path:
-    """Draw ``plan["grasps"][grasp]`` in perspective, side and top views to a PNG.
+    """Draw ``plan.grasps[grasp]`` in perspective, side and top views to a PNG.
 
     ``grasp=None`` draws the object alone (for a plan without grasps). ``features``: the
     plan's features with their points and boundaries (e.g. the segmentation's, as a
@@ -169,8 +161,8 @@ def plan_figure(
     import matplotlib.pyplot as plt
 
     drawing = None if grasp is None else grasp_drawing(plan, grasp=grasp)
-    entry = None if grasp is None else plan["grasps"][grasp]
-    axes_rows = view_axes(np.eye(4) if entry is None else entry["wrist_pose"]["matrix"])
+    entry = None if grasp is None else plan.grasps[grasp]
+    axes_rows = view_axes(np.eye(4) if entry is None else entry.wrist_pose)
     drawn = [
         (int(f.id), _thin(f.points), _thin(getattr(f, "boundary", np.zeros((0, 3)))))
         for f in features
@@ -207,7 +199,7 @@ def plan_figure(
     top.set_ylabel("y (mm)" if entry is None else "across the hand (mm)")
     _legend(figure, drawing, drawn, entry)
     heading = f"{title}: " if title else ""
-    caption = "no grasp found" if entry is None else grasp_caption(plan, entry)
+    caption = "no grasp found" if entry is None else grasp_caption(plan.task, entry)
     figure.suptitle(heading + caption, fontsize=12, y=0.98)
     out = Path(path)
     figure.savefig(out, dpi=100)
@@ -215,20 +207,25 @@ def plan_figure(
     return out
 
 
-def grasp_caption(plan: Mapping[str, Any], entry: Mapping[str, Any]) -> str:
-    """One line on a plan's grasp: task, strategy, actual closure (mm), μ, task deviation."""
-    mu = entry["quality"]["min_friction"]
+def grasp_caption(task: Preshape, grasp: Grasp) -> str:
+    """One line on a grasp for ``task``: strategy, actual closure (mm), μ, task deviation."""
     return (
-        f"{str(plan['task']).upper()} task, {entry['strategy']}, actual closure "
-        f"{1e3 * entry['closure']['actual']:.1f} mm, μ {'n/a' if mu is None else f'{mu:.2f}'}, "
-        f"deviation {format_deviation(entry)}"
+        f"{task.value.upper()} task, {grasp.strategy.name}, actual closure "
+        f"{1e3 * grasp.closure.actual_total:.1f} mm, μ {format_friction(grasp)}, "
+        f"deviation {format_deviation(grasp)}"
     )
 
 
-def format_deviation(entry: Mapping[str, Any]) -> str:
-    """A plan grasp's task deviation in degrees, or in rad² for the MANIPULATION preshape."""
-    value = float(entry["task_deviation"])
-    if entry["preshape"] == "manipulation":
+def format_friction(grasp: Grasp) -> str:
+    """A grasp's minimum friction coefficient to two decimals, ``n/a`` where none holds it."""
+    mu = grasp.quality.min_friction
+    return f"{mu:.2f}" if math.isfinite(mu) else "n/a"
+
+
+def format_deviation(grasp: Grasp) -> str:
+    """A grasp's task deviation in degrees, or in rad² for the MANIPULATION preshape."""
+    value = grasp.task_deviation
+    if grasp.strategy.preshape is Preshape.MANIPULATION:
         return f"{value:.3f} rad²"
     return f"{math.degrees(value):.1f}°"
 
@@ -240,7 +237,7 @@ def _thin(points: FloatArray) -> FloatArray:
     return p[::step]
 
 
-def _painted(
+def painted(
     drawn: list[tuple[int, FloatArray, FloatArray]], viewer: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Every feature and boundary point, farthest from a viewer in direction ``viewer`` (3,)
@@ -276,7 +273,7 @@ def _draw_perspective(
     elevation = 22.0
     a, e = math.radians(azimuth), math.radians(elevation)
     viewer = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
-    points, colours, sizes = _painted(drawn, viewer)
+    points, colours, sizes = painted(drawn, viewer)
     axes.scatter(*(points.T * mm), s=sizes, c=colours, depthshade=False, linewidths=0)
     if drawing is not None:
         _draw_hand(axes, drawing, lambda p: tuple(np.asarray(p).T * mm))
@@ -314,7 +311,7 @@ def _draw_flat(
         return q[..., h], q[..., v]
 
     # The side view looks along +depth (rows[1]), the top view down −z.
-    points, colours, sizes = _painted(drawn, -rows[1] if v == 2 else rows[2])
+    points, colours, sizes = painted(drawn, -rows[1] if v == 2 else rows[2])
     if len(points):
         axes.scatter(*project(points), s=sizes, c=colours, linewidths=0)
     if drawing is not None:
@@ -354,7 +351,7 @@ def _legend(
     figure: Any,
     drawing: GraspDrawing | None,
     drawn: list[tuple[int, FloatArray, FloatArray]],
-    entry: Mapping[str, Any] | None,
+    entry: Grasp | None,
 ) -> None:
     from matplotlib.lines import Line2D
 
@@ -370,7 +367,7 @@ def _legend(
 
 
 def _hand_legend(
-    handles: list[Any], labels: list[str], drawing: GraspDrawing, entry: Mapping[str, Any]
+    handles: list[Any], labels: list[str], drawing: GraspDrawing, entry: Grasp
 ) -> None:
     from matplotlib.lines import Line2D
 
@@ -378,9 +375,11 @@ def _hand_legend(
         handles.append(
             Line2D([], [], color=_ROLE_COLOURS[role], lw=2.2, marker="o", mfc="white", mew=1.5)
         )
-        labels.append(f"{role} on feature {entry['digit_features'][role]}")
+        labels.append(f"{role} on feature {entry.digit_features[role]}")
     handles.append(Line2D([], [], color="0.3", ls="--", lw=1.4))
-    labels.append(f"{entry['trajectory']} trajectory from the expanded preshape (faint)")
+    labels.append(
+        f"{entry.strategy.trajectory.value} trajectory from the expanded preshape (faint)"
+    )
     if drawing.rejected_kind:
         handles.append(Line2D([], [], color="0.45", ls=":", lw=1.2))
         labels.append(f"{drawing.rejected_kind} trajectory (rejected) from the preshape")

@@ -1,5 +1,5 @@
-"""Prepared features: the arrays the planner keeps per feature, and results that do not depend
-on whether a feature comes prepared."""
+"""Cached features: the arrays the planner keeps per feature, and results that do not depend
+on whether a feature comes cached."""
 
 import math
 from collections.abc import Callable
@@ -18,10 +18,10 @@ from preshape.planning.obstacles import obstacles_from
 from preshape.planning.preshapes import preshape_table
 from preshape.planning.sets import (
     AZIMUTH_BINS,
-    PreparedFeature,
+    CachedFeature,
     azimuth_counts,
+    cached,
     cut_counts,
-    prepared,
 )
 from preshape.sensing.scenes import scene_object
 
@@ -44,12 +44,12 @@ class _Bare:
 
 @settings(deadline=None, derandomize=True, max_examples=25)
 @given(seed=st.integers(0, 10_000), n=st.integers(1, 400))
-def test_prepared_arrays_are_the_direct_formulas(seed: int, n: int) -> None:
+def test_cached_arrays_are_the_direct_formulas(seed: int, n: int) -> None:
     rng = np.random.default_rng(seed)
     normals = rng.normal(size=(n, 3))
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     points = rng.uniform(0.0, 0.05, size=(n, 3))
-    feature = PreparedFeature(_Bare(points, normals))
+    feature = CachedFeature(_Bare(points, normals))
     flat = np.hypot(normals[:, 0], normals[:, 1])
     assert np.array_equal(feature.flat, flat)
     # The tilt out of the horizontal plane: 90 degrees less the angle to the vertical.
@@ -66,7 +66,7 @@ def test_prepared_arrays_are_the_direct_formulas(seed: int, n: int) -> None:
     tilts = np.abs(np.arcsin(normals[:, 2]))
     np.testing.assert_allclose(total[-1], tilts.sum(), rtol=1e-12)
     np.testing.assert_allclose(np.diff(total), tilts[np.argsort(points[:, 2])], atol=1e-12)
-    # The histograms through the prepared arrays equal those counted point by point.
+    # The histograms through the cached arrays equal those counted point by point.
     steep = np.arccos(np.abs(normals[:, 2])) >= 0.5 * math.pi - 0.8
     heights = np.array([0.01, 0.025, 0.04])
     expected = np.zeros((len(heights), AZIMUTH_BINS), dtype=np.int64)
@@ -79,20 +79,20 @@ def test_prepared_arrays_are_the_direct_formulas(seed: int, n: int) -> None:
     assert counts.sum() == np.count_nonzero(steep)
 
 
-def test_a_prepared_feature_reads_its_feature_and_is_prepared_once() -> None:
+def test_a_cached_feature_reads_its_feature_and_is_cached_once() -> None:
     bare = _Bare(np.zeros((2, 3)), np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
-    feature = prepared(bare)
-    assert prepared(feature) is feature
+    feature = cached(bare)
+    assert cached(feature) is feature
     assert (feature.id, feature.kind, feature.area) == (3, "plane", 1e-3)
     assert feature.flat is feature.flat  # computed once
 
 
 @pytest.mark.parametrize("task", [Preshape.LATERAL, Preshape.MANIPULATION])
-def test_sets_heights_and_fits_are_the_same_for_prepared_features(
+def test_sets_heights_and_fits_are_the_same_for_cached_features(
     exact: Exact, task: Preshape
 ) -> None:
     features = exact(scene_object("cuboid"))
-    ready = [PreparedFeature(f) for f in features]
+    ready = [CachedFeature(f) for f in features]
     sets = candidate_sets(features)
     assert sets
     assert candidate_sets(ready) == sets
@@ -103,9 +103,9 @@ def test_sets_heights_and_fits_are_the_same_for_prepared_features(
     for gset in sets:
         members = [raw_by_id[i] for i in dict.fromkeys(gset.ids)]
         low, high = height_range(members, PAPER, options=OPTIONS)
-        assert height_range([prepared(f) for f in members], PAPER, options=OPTIONS) == (low, high)
+        assert height_range([cached(f) for f in members], PAPER, options=OPTIONS) == (low, high)
         assert choose_height(members, 0, low, high, options=OPTIONS) == choose_height(
-            [prepared(f) for f in members], 0, low, high, options=OPTIONS
+            [cached(f) for f in members], 0, low, high, options=OPTIONS
         )
         fits = [
             fit_preshape(gset, by_id, table, scene, options=OPTIONS)
