@@ -192,3 +192,12 @@ def test_depth_image_with_its_camera_json(
     assert stdout.startswith(f"PRECISION task: {len(data['grasps'])} grasp(s)")
     figure = "grasp-1.png" if data["grasps"] else "object.png"
     assert (out / figure).is_file()
+
+
+def test_the_table_of_a_plan_without_sets_gives_the_reason() -> None:
+    from preshape.cli.plan import plan_table
+
+    data = {"task": "precision", "grasps": [], "failures": []}
+    note = "no candidate grasping set: none of the 2 features faces sideways"
+    lines = plan_table(data, note=note).splitlines()
+    assert lines == ["PRECISION task: 0 grasp(s), 0 failed set(s)", f"  {note}"]

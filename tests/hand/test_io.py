@@ -11,7 +11,7 @@ from typing import Any
 import pytest
 
 from preshape.errors import HandError
-from preshape.hand import BUILTIN_HANDS, hand_from_dict, hand_to_dict, load_hand
+from preshape.hand import BUILTIN_HANDS, DEFAULT_FRICTION, hand_from_dict, hand_to_dict, load_hand
 
 
 def _paper_dict() -> dict[str, Any]:
@@ -307,4 +307,27 @@ def test_a_description_given_as_a_dict_with_a_huge_integer_is_a_hand_error() -> 
     with pytest.raises(
         HandError, match=r"digits\[1\]\.links\[0\]\.length: expected a finite number"
     ):
+        hand_from_dict(data)
+
+
+def test_friction_is_read_and_defaults_when_absent() -> None:
+    data = _paper_dict()
+    assert hand_from_dict(data).friction == 0.5
+    assert "friction" in hand_to_dict(hand_from_dict(data))
+    del data["friction"]
+    assert hand_from_dict(data).friction == DEFAULT_FRICTION
+    data["friction"] = 1.2
+    assert hand_from_dict(data).friction == 1.2
+    assert {name: load_hand(name).friction for name in BUILTIN_HANDS} == {
+        "paper": 0.5,
+        "barrett": 0.4,
+        "robotiq3f": 0.5,
+    }
+
+
+@pytest.mark.parametrize("bad", [0, -0.3, 10.5, "0.5", True, [0.5]])
+def test_a_bad_friction_is_rejected_by_name(bad: object) -> None:
+    data = _paper_dict()
+    data["friction"] = bad
+    with pytest.raises(HandError, match=r"^friction: expected"):
         hand_from_dict(data)

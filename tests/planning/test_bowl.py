@@ -7,7 +7,7 @@ import numpy as np
 import trimesh
 
 from preshape import Prepared, plan, prepare
-from preshape.planning import Grasp, GraspingSet
+from preshape.planning import Grasp, GraspingSet, PlanOptions
 from preshape.planning.ranking import centre_offset
 from preshape.sensing.striper import scan_mesh
 
@@ -82,12 +82,24 @@ def test_the_bowl_is_grasped_across_by_the_outsides_of_opposite_walls() -> None:
         assert _width(points) > 0.13
         # The weight hangs between them: their axis passes near the bowl's.
         assert centre_offset(points, centre) < 0.01
+    # A pinch of one wall is not in force closure at the hand's friction: not a grasp.
+    assert all(_width(_contacts(g)) > 0.13 for g in result.grasps)
+
+
+def test_a_pinch_of_one_wall_is_ranked_by_its_lever_where_force_closure_is_not_required() -> None:
+    result = plan(
+        _prepared(),
+        task="precision",
+        wrist_error=0.01,
+        options=PlanOptions(require_force_closure=False),
+    )
     # A pinch of one wall leaves the weight hanging beyond it, by about the rim's radius,
     # which the ranking's lever counts.
     pinches = [g for g in result.grasps if _width(_contacts(g)) < 0.03]
     assert pinches
     for grasp in pinches:
-        assert centre_offset(_contacts(grasp), centre) > 0.04
+        assert not grasp.quality.force_closure
+        assert centre_offset(_contacts(grasp), np.zeros((1, 3))) > 0.04
 
 
 def _contacts(grasp: Grasp) -> np.ndarray:

@@ -197,11 +197,17 @@ def test_a_wedge_is_grasped_with_the_thumb_off_step_5s_contacts(exact: Exact) ->
     first = plan_features(features, task="precision", options=central)
     assert not first.grasps
     assert any(_erred(f) for f in first.failures)
+    retry = replace(central, other_thumb_contacts=5)
+    # The slope's grasp needs a friction coefficient of 2.4: more than the paper hand's, it
+    # is refused for that; a hand of friction 3 holds it.
+    refused = plan_features(features, task="precision", options=retry)
+    assert not refused.grasps
     result = plan_features(
-        features, task="precision", options=replace(central, other_thumb_contacts=5)
+        features, task="precision", hand=replace(PAPER, friction=3.0), options=retry
     )
     grasp = result.best
     assert grasp is not None
+    assert grasp.quality.min_friction > PAPER.friction
     failed = {f.grasping_set: f.why for f in first.failures}
     retried = grasp.trajectories[grasp.strategy.trajectory.value].retried
     assert retried is not None

@@ -5,6 +5,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+import trimesh
 
 from preshape.cli.main import main
 from preshape.hand import BUILTIN_HANDS, forward_kinematics, joints_from_free, load_hand
@@ -92,3 +93,25 @@ def test_cli_export_to_a_missing_folder_is_one_line(
     err = capsys.readouterr().err.strip()
     assert "--mjcf" in err
     assert "\n" not in err
+
+
+@pytest.mark.parametrize("name", BUILTIN_HANDS)
+def test_the_hand_touches_the_object_at_its_own_friction(name: str) -> None:
+    hand = load_hand(name)
+    box = trimesh.creation.box((0.05, 0.05, 0.05))
+    box.apply_translation([0.0, 0.0, 0.025])
+    model = mujoco.MjModel.from_xml_string(model_xml(hand, pieces=[box], mass=0.1))
+    kinds = {
+        "hand": [
+            i
+            for i in range(model.ngeom)
+            if model.geom_bodyid[i] != 0 and model.geom(i).name != "object_0"
+        ],
+        "object": [model.geom("object_0").id],
+        "ground": [model.geom("ground").id],
+    }
+    # MuJoCo takes the larger sliding friction of a contact's two geoms: hand on object at
+    # the hand's coefficient, object on ground at the ground's.
+    assert all(model.geom_friction[i, 0] == pytest.approx(hand.friction) for i in kinds["hand"])
+    assert model.geom_friction[kinds["object"][0], 0] == 0.0
+    assert model.geom_friction[kinds["ground"][0], 0] == 1.0

@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(data, indent=2))
         return 0
-    print(plan_table(data))
+    print(plan_table(data, note="" if result.no_sets is None else result.no_sets.sentence))
     for path in written:
         print(f"wrote {path}")
     return 0
@@ -127,9 +127,9 @@ def make_folder(out: Path) -> None:
         ) from None
 
 
-def plan_table(data: Mapping[str, Any]) -> str:
-    """The grasps of a plan dictionary as a table in mm, then the failures' reasons and the
-    time each stage took."""
+def plan_table(data: Mapping[str, Any], *, note: str = "") -> str:
+    """The grasps of a plan dictionary as a table in mm, then the failures' reasons, the
+    ``note`` (why no grasping set formed, when none did) and the time each stage took."""
     grasps, failures = data["grasps"], data["failures"]
     task = str(data["task"]).upper()
     lines = [f"{task} task: {len(grasps)} grasp(s), {len(failures)} failed set(s)"]
@@ -152,6 +152,8 @@ def plan_table(data: Mapping[str, Any]) -> str:
         )
     for failure in failures:
         lines.append(f"  failed {failure_label(failure)}: {failure['reason']}")
+    if note:
+        lines.append(f"  {note}")
     timings = data.get("timings")
     if timings and "total" in timings:
         stages = ", ".join(

@@ -16,6 +16,7 @@ import numpy as np
 from preshape.arrays import FloatArray
 from preshape.errors import QualityError
 from preshape.files import finite_number, read_json, shown
+from preshape.hand import DEFAULT_FRICTION
 from preshape.quality import epsilon, force_closure, min_friction
 from preshape.quality.contacts import check_coefficient, validate_contacts
 
@@ -33,7 +34,11 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("contacts", type=Path, metavar="CONTACTS.json")
     parser.add_argument(
-        "--mu", type=float, default=0.5, help="friction coefficient for force closure and epsilon"
+        "--mu",
+        type=float,
+        default=DEFAULT_FRICTION,
+        help="friction coefficient for force closure and epsilon (default: a hand file's "
+        f"default friction, {DEFAULT_FRICTION})",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(func=run)

@@ -22,7 +22,16 @@ from preshape.hand.kinematics import (
     point_speeds,
     radial_offsets,
 )
-from preshape.hand.model import ROLES, Abduction, Coupling, Digit, Hand, Joint, Link
+from preshape.hand.model import (
+    DEFAULT_FRICTION,
+    ROLES,
+    Abduction,
+    Coupling,
+    Digit,
+    Hand,
+    Joint,
+    Link,
+)
 from preshape.hand.preshape import ApertureRange, PreshapeSolution, aperture_range, solve_preshape
 from preshape.hand.rules import (
     MIN_LAST_LINK_ANGLE,
@@ -44,6 +53,7 @@ from preshape.hand.trajectory import (
 
 __all__ = [
     "BUILTIN_HANDS",
+    "DEFAULT_FRICTION",
     "MIN_LAST_LINK_ANGLE",
     "PRESHAPE_RULES",
     "ROLES",

@@ -1,11 +1,13 @@
 """Hand description files (TOML or JSON): loading, validation and the JSON form.
 
 A file holds one table with the keys ``name``, ``description`` (optional), ``thumb``,
-``joints``, ``abduction`` and ``digits``; every length is in metres and every angle in
-radians (see ``builtin/paper.toml`` for a commented example). Every field is checked and a
-bad one raises :class:`~preshape.errors.HandError` naming it (``digits[1].links[0].length``)
-and what is accepted; so does a file that is not a document :mod:`preshape.files` reads (UTF-8,
-at most 64 levels deep, integers within ±2⁶³, no NaN or infinity).
+``joints``, ``abduction``, ``digits`` and ``friction`` (optional, the fingertips' Coulomb
+coefficient; :data:`~preshape.hand.model.DEFAULT_FRICTION` without it); every length is in
+metres and every angle in radians (see ``builtin/paper.toml`` for a commented example).
+Every field is checked and a bad one raises :class:`~preshape.errors.HandError` naming it
+(``digits[1].links[0].length``) and what is accepted; so does a file that is not a document
+:mod:`preshape.files` reads (UTF-8, at most 64 levels deep, integers within ±2⁶³, no NaN or
+infinity).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numpy as np
 from preshape.errors import HandError
 from preshape.files import finite_number, read_json, read_toml, shown
 from preshape.hand.kinematics import joints_from_free
-from preshape.hand.model import Abduction, Coupling, Digit, Hand, Joint, Link
+from preshape.hand.model import DEFAULT_FRICTION, Abduction, Coupling, Digit, Hand, Joint, Link
 from preshape.hand.rules import MIN_LAST_LINK_ANGLE, preshape_feasible
 
 #: Names of the hands shipped with the package (files ``builtin/<name>.toml``).
@@ -30,7 +32,8 @@ BUILTIN_HANDS: tuple[str, ...] = ("paper", "barrett", "robotiq3f")
 
 _MAX_LENGTH = 1.0  # metres: nothing in a hand description is larger than this
 _MAX_RADIUS = 0.1
-_TOP_KEYS = ("name", "description", "thumb", "joints", "abduction", "digits")
+_MAX_FRICTION = 10.0  # above any Coulomb coefficient of a real fingertip (silicone: about 3)
+_TOP_KEYS = ("name", "description", "thumb", "joints", "abduction", "digits", "friction")
 _JOINT_NAMES = {2: ("proximal", "distal"), 3: ("proximal", "middle", "distal")}
 
 
@@ -71,7 +74,10 @@ def hand_from_dict(data: object) -> Hand:
         )
     joints = _joints(top["joints"], n_links=len(digits[0].links))
     abduction = _abduction(top["abduction"], digit_names)
-    hand = Hand(name, description, thumb, joints, abduction, digits)
+    friction = DEFAULT_FRICTION
+    if "friction" in top:
+        friction = _number(top["friction"], "friction", 0.0, _MAX_FRICTION, "")
+    hand = Hand(name, description, thumb, joints, abduction, digits, friction)
     _check_reachable(hand)
     return hand
 
@@ -98,6 +104,7 @@ def hand_to_dict(hand: Hand) -> dict[str, Any]:
         "name": hand.name,
         "description": hand.description,
         "thumb": hand.thumb,
+        "friction": hand.friction,
         "joints": [
             {"name": j.name, "lower": j.lower, "upper": j.upper}
             | (

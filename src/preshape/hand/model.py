@@ -6,7 +6,9 @@ digits (one thumb, two fingers) with the same number of links (2 or 3). All digi
 in parallel with the same joint values; joint ``i`` of the hand is joint ``i`` of every
 digit, ordered from the palm outwards (proximal α, middle β, distal γ; a two-link digit
 has proximal and distal only). A coupled joint follows its driver,
-``q[joint] = ratio * q[driver] + offset``; at most two joints are free.
+``q[joint] = ratio * q[driver] + offset``; at most two joints are free. The fingertips'
+Coulomb ``friction`` coefficient is the one number the planner's acceptance, the grasp
+quality and the simulator's hand contacts read.
 """
 
 from __future__ import annotations
@@ -46,6 +48,11 @@ class Choice(enum.Enum):
         accepted = ", ".join(str(m.value) for m in cls)
         raise HandError(f"{cls.label()} {name!r}: expected one of {accepted}")
 
+
+#: The fingertips' Coulomb friction coefficient of a hand file without one: the low end of
+#: dry rubber on the objects a hand meets (plastic, cardboard, painted metal, wood: about
+#: 0.5 to 1.0), so that a grasp accepted at it holds on the least grippy of them.
+DEFAULT_FRICTION = 0.5
 
 #: The roles of a three-digit hand's digits, thumb first, as plans and the planner name them.
 ROLES = ("thumb", "finger1", "finger2")
@@ -113,6 +120,7 @@ class Abduction:
 class Hand:
     """A complete hand description (see the module docstring for conventions).
 
+    ``friction`` is the Coulomb coefficient between the digits' surfaces and the object.
     The derived values below are computed once per hand (the arrays read-only; the role
     mapping anew, as a caller may change it): the planner reads them thousands of times per
     plan.
@@ -124,6 +132,7 @@ class Hand:
     joints: tuple[Joint, ...]
     abduction: Abduction
     digits: tuple[Digit, ...]
+    friction: float = DEFAULT_FRICTION
 
     @cached_property
     def n_digits(self) -> int:

@@ -1,6 +1,7 @@
-"""Planning one grasping set: the task preshape fitted (:func:`fit_preshape`), the trajectories
-tried on it and one chosen, and the grasp made of the choice — its contacts on the features'
-own points, its quality and its score.
+"""Planning one grasping set: the task preshape fitted (:func:`fit_preshape`), its digits
+kept apart, the trajectories tried on it, each grasp's contacts on the features' own points
+and their quality held to the hand's friction, one trajectory chosen, and the grasp made of
+the choice with its score.
 """
 
 from __future__ import annotations
@@ -10,13 +11,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from preshape.arrays import FloatArray
-from preshape.hand import ROLES, Strategy, task_deviation
+from preshape.hand import ROLES, Hand, Strategy, TrajectoryKind, task_deviation
 from preshape.planning.clearance import touching_point
 from preshape.planning.context import PlanContext
+from preshape.planning.digit_collisions import first_overlap, overlap_numbers
 from preshape.planning.fitting import Fit, FitFailure, fit_preshape
+from preshape.planning.options import PlanOptions
 from preshape.planning.ranking import score
-from preshape.planning.reasons import FailureKind, NoGrasp, TrajectoryNote
+from preshape.planning.reasons import (
+    FailureKind,
+    NoGrasp,
+    Number,
+    Rejection,
+    RejectionKind,
+    TrajectoryNote,
+)
 from preshape.planning.result import Closure, Contact, Grasp, JointState, Leeway, Quality
 from preshape.planning.sets import GraspingSet
 from preshape.planning.trajectories import (
@@ -72,6 +81,10 @@ def plan_set(
     )
     if isinstance(fit, FitFailure):
         return SetOutcome(fit.why, math.nan if within is not None else fit.height, math.nan)
+    overlap = first_overlap(context.hand, fit.joints[None], fit.abduction)
+    if overlap is not None:
+        numbers = overlap_numbers(context.hand, overlap) | {"height": fit.height}
+        return SetOutcome(NoGrasp(FailureKind.DIGITS_MEET, numbers), fit.height, fit.abduction)
     outcomes = try_trajectories(fit, gset, context)
     ground_gap = math.nan
     if ground is not None:
@@ -82,13 +95,36 @@ def plan_set(
         ]
         ground_gap = max(short, default=math.nan)
         outcomes = {kind: clear_of_ground(o, ground) for kind, o in outcomes.items()}
+    held: dict[TrajectoryKind, tuple[tuple[Contact, ...], Quality]] = {}
+    for kind, outcome in outcomes.items():
+        if isinstance(outcome, Accepted):
+            contacts = _contacts(gset, fit, outcome, context)
+            quality = _quality(contacts, hand=context.hand)
+            slip = _slips(quality, context.options)
+            if slip is None:
+                held[kind] = contacts, quality
+            else:
+                outcomes[kind] = Rejected(kind, slip, actual=outcome.actual)
     chosen, notes = choose_trajectory(outcomes)
     if chosen is None:
         rejected = {k: o.rejection for k, o in outcomes.items() if isinstance(o, Rejected)}
         why = NoGrasp(FailureKind.NO_TRAJECTORY, rejected=rejected)
         return SetOutcome(why, fit.height, fit.abduction, ground_gap)
-    grasp = _grasp(gset, fit, chosen, {k.value: note for k, note in notes.items()}, context)
+    notes_by_name = {k.value: note for k, note in notes.items()}
+    grasp = _grasp(gset, fit, chosen, notes_by_name, context, *held[chosen.kind])
     return SetOutcome(grasp, fit.height, fit.abduction, ground_gap)
+
+
+def _slips(quality: Quality, options: PlanOptions) -> Rejection | None:
+    """Why contacts of ``quality`` do not hold at the hand's friction: they need more in
+    their plane, or (where ``options`` require it) are not in force closure at it; None when
+    they hold."""
+    numbers: dict[str, Number] = {"need": quality.min_friction, "friction": quality.friction}
+    if quality.min_friction > quality.friction:
+        return Rejection(RejectionKind.FRICTION, numbers)
+    if options.require_force_closure and not quality.force_closure:
+        return Rejection(RejectionKind.NO_FORCE_CLOSURE, numbers)
+    return None
 
 
 def _grasp(
@@ -97,14 +133,13 @@ def _grasp(
     chosen: Accepted,
     notes: dict[str, TrajectoryNote],
     context: PlanContext,
+    contacts: tuple[Contact, ...],
+    quality: Quality,
 ) -> Grasp:
     """The grasp of ``gset`` by ``fit`` closed along the ``chosen`` trajectory, with the
-    ``notes`` on every trajectory tried."""
+    ``notes`` on every trajectory tried and its ``contacts`` of ``quality``."""
     hand, task, options = context.hand, context.task, context.options
-    contacts = _contacts(gset, fit, chosen, context)
     points = np.array([c.point for c in contacts])
-    normals = np.array([c.normal for c in contacts])
-    quality = _quality(points, normals, friction=options.friction)
     deviation = float(np.mean(task_deviation(hand, task, chosen.grasp)))
     closure = Closure(
         projected={r: float(fit.projected[i]) for i, r in enumerate(ROLES)},
@@ -166,9 +201,12 @@ def _contacts(
     return tuple(contacts)
 
 
-def _quality(points: FloatArray, normals: FloatArray, *, friction: float) -> Quality:
-    """The stability of contacts at ``points`` (3, 3) m with outward unit ``normals`` (3, 3),
-    force closure and ε at the coefficient ``friction``."""
+def _quality(contacts: tuple[Contact, ...], *, hand: Hand) -> Quality:
+    """The stability of ``contacts``: the least friction in their plane, force closure and
+    ε at the ``hand``'s friction coefficient."""
+    points = np.array([c.point for c in contacts])
+    normals = np.array([c.normal for c in contacts])
+    friction = hand.friction
     # In the plane of the contacts, as the paper limits its stability analysis to the plane.
     least = min_friction(points, normals, planar=True, tol=1e-5)
     # ε > 0 exactly when the origin is inside the hull of the primitive wrenches, which is

@@ -55,7 +55,10 @@ class PlanOptions:
             of segmentation leaves out).
         contact_tolerance: a digit that first touches another part of the object still
             touches its own feature if it comes within this distance (m) of it there.
-        friction: friction coefficient for the force-closure test and ε.
+        require_force_closure: a grasp must be in force closure (3-D) at the hand's friction
+            coefficient (``Hand.friction``, which the force closure test, ε and the
+            acceptance of a grasp's least friction all read); False accepts one that only
+            balances in its contacts' plane.
         deviation_scale: task deviation (rad, or rad² for MANIPULATION) that counts as much
             as a unit of the minimum friction coefficient in the ranking.
         centre_scale: horizontal distance (m) of the centroid of the object's scanned points
@@ -90,7 +93,7 @@ class PlanOptions:
     voxel: float = 3e-3
     adopt: float = 0.012
     contact_tolerance: float = 1e-3
-    friction: float = 0.5
+    require_force_closure: bool = True
     deviation_scale: float = 0.5
     centre_scale: float = 0.15
     trajectory: str | None = None
@@ -103,6 +106,10 @@ class PlanOptions:
         for f in fields(self):
             value = getattr(self, f.name)
             if value is None or f.name == "trajectory":
+                continue
+            if f.name == "require_force_closure":
+                if not isinstance(value, bool):
+                    raise PlanningError(f"option {f.name}: expected True or False, got {value!r}")
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise PlanningError(f"option {f.name}: expected a number, got {value!r}")

@@ -40,6 +40,7 @@ from preshape.planning.sets import (
     PreparedFeature,
     candidate_sets,
     check_features,
+    no_set_reason,
 )
 from preshape.planning.wrist_error import parse_wrist_error
 from preshape.segmentation import SegmentOptions
@@ -142,6 +143,7 @@ def plan_features(
         timings={"planning": elapsed, "total": elapsed},
         grasps=tuple(ranked(grasps, the_hand, error_z=error[2], ground_z=ground_z)),
         failures=tuple(failures),
+        no_sets=None if sets else no_set_reason(list(by_id.values()), options=opts),
     )
 
 

@@ -1,6 +1,6 @@
 """Why, as values: the note on each trajectory tried for a grasp (:class:`TrajectoryNote`),
-why a trajectory was rejected (:class:`Rejection`) and why a grasping set gave no grasp
-(:class:`NoGrasp`).
+why a trajectory was rejected (:class:`Rejection`), why a grasping set gave no grasp
+(:class:`NoGrasp`) and why the features formed no grasping set (:class:`NoSets`).
 
 Each holds a kind (an enum) and its numbers (SI), and makes from them the sentence the plan
 file stores (``sentence``): code that needs the kind reads the kind, never the sentence.
@@ -47,9 +47,15 @@ class RejectionKind(Enum):
     ERRED_MISS = "erred miss"
     NO_OPENING = "no opening"
     GROUND = "ground"
+    DIGITS_MEET = "digits meet"
+    FRICTION = "friction"
+    NO_FORCE_CLOSURE = "no force closure"
 
 
 _PLANNED = "at the planned wrist pose the {role} "
+_OVERLAP = (
+    "the {first}'s {first_part} and the {second}'s {second_part} overlap by {overlap:mm.1f} mm"
+)
 _REJECTIONS = {
     RejectionKind.NOT_TRIED: "not tried: the trajectory is fixed to {fixed}",
     RejectionKind.PLANNED_NOTHING: _PLANNED
@@ -67,6 +73,12 @@ _REJECTIONS = {
     "and the ground {ground:mm.1f} mm",
     RejectionKind.GROUND: "its expanded preshape clears the ground by {ground_gap:mm.1f} mm, "
     "less than the {ground:mm.1f} mm it needs with the palm the wrist error box's half-height low",
+    RejectionKind.DIGITS_MEET: "closing together from the expanded preshape, {at:.0%} of the "
+    "way to the grasp, " + _OVERLAP,
+    RejectionKind.FRICTION: "its contacts need a friction coefficient of {need:.3g} in their "
+    "plane, more than the hand's {friction:.3g}",
+    RejectionKind.NO_FORCE_CLOSURE: "its contacts are not in force closure at the hand's "
+    "friction coefficient {friction:.3g} (in their plane they need {need:.3g})",
 }
 
 
@@ -180,6 +192,7 @@ class FailureKind(Enum):
     PALM_BLOCKED = "palm blocked"
     PALM_EVERY_HEIGHT = "palm every height"
     NO_TRAJECTORY = "no trajectory"
+    DIGITS_MEET = "digits meet"
 
 
 _NO_APERTURE = (
@@ -203,6 +216,8 @@ _FAILURES = {
     "{depth:mm.1f} mm below the palm, and the aperture plane cannot rise the {rise:mm.1f} mm "
     "more it needs above {height:mm.1f} mm",
     FailureKind.PALM_EVERY_HEIGHT: "the palm meets the object at every height tried",
+    FailureKind.DIGITS_MEET: "in the preshape fitted at the aperture plane height "
+    "{height:mm.1f} mm " + _OVERLAP,
 }
 
 
@@ -244,3 +259,41 @@ class NoGrasp:
         else:
             text = _FORMAT.format(_FAILURES[self.kind], **self.numbers)
         return text + (self.ground.sentence if self.ground is not None else "")
+
+
+class NoSetKind(Enum):
+    """Why the features formed no grasping set."""
+
+    NONE_SIDEWAYS = "none sideways"
+    ONE_SIDEWAYS = "one sideways"
+    NOT_OPPOSED = "not opposed"
+
+
+_SIDEWAYS = (
+    "{points} or more normals within {max_tilt:deg.0f} deg of the horizontal in one "
+    "{bin:deg.0f}-degree azimuth bin"
+)
+_NO_SETS = {
+    NoSetKind.NONE_SIDEWAYS: "none of the {features} features faces sideways (" + _SIDEWAYS + "), "
+    "so no cut of a horizontal aperture plane offers a contact; their normals come no nearer "
+    "the horizontal than {least_tilt:deg.0f} deg",
+    NoSetKind.ONE_SIDEWAYS: "of the {features} features only feature {feature} faces sideways "
+    "(" + _SIDEWAYS + "), and a plane does not oppose itself",
+    NoSetKind.NOT_OPPOSED: "no two of the {sideways} features facing sideways (of {features}; "
+    + _SIDEWAYS
+    + ") are opposed within {angle:deg.0f} deg: the nearest, features {first} and {second}, "
+    "are {least:deg.0f} deg from opposed",
+}
+
+
+@dataclass(frozen=True)
+class NoSets:
+    """Why the features formed no grasping set: its ``kind`` and ``numbers`` (counts,
+    radians, feature ids as :data:`_NO_SETS` names them)."""
+
+    kind: NoSetKind
+    numbers: Mapping[str, Number] = field(default_factory=dict)
+
+    @property
+    def sentence(self) -> str:
+        return "no candidate grasping set: " + _FORMAT.format(_NO_SETS[self.kind], **self.numbers)

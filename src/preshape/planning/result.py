@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from preshape.arrays import FloatArray
 from preshape.hand import ROLES, Hand, Preshape, Strategy
-from preshape.planning.reasons import FailureKind, NoGrasp, TrajectoryNote
+from preshape.planning.reasons import FailureKind, NoGrasp, NoSets, TrajectoryNote
 from preshape.planning.sets import FeatureLike, GraspingSet
 from preshape.sensing.scan import ScanSet
 
@@ -160,7 +160,8 @@ class Plan:
 
     ``grasps`` best first; ``failures`` the sets that gave none, with reasons; ``timings``
     seconds per stage (``sensing``, ``segmentation``, ``planning``, ``total``);
-    ``wrist_error`` (3,) metres, the half-widths of the wrist error box.
+    ``wrist_error`` (3,) metres, the half-widths of the wrist error box; ``no_sets`` why
+    the features formed no grasping set (None where they formed one).
     """
 
     input: PlanInput
@@ -171,6 +172,7 @@ class Plan:
     timings: Mapping[str, float]
     grasps: tuple[Grasp, ...]
     failures: tuple[Failure, ...]
+    no_sets: NoSets | None = None
 
     def __bool__(self) -> bool:
         return bool(self.grasps)
@@ -185,6 +187,6 @@ class Plan:
         """Why there is no grasp (empty when there is one)."""
         if self.grasps:
             return ""
-        if not self.failures:
-            return "no candidate grasping set: no two features are in opposition"
+        if self.no_sets is not None:
+            return self.no_sets.sentence
         return "; ".join(f"{f.grasping_set.label}: {f.reason}" for f in self.failures)

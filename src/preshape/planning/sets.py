@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from preshape.arrays import FloatArray
 from preshape.errors import PlanningError
 from preshape.planning.options import PlanOptions
+from preshape.planning.reasons import NoSetKind, NoSets, Number
 
 #: The digits' roles in a grasping set, in the order of :attr:`GraspingSet.ids`.
 #: Feature kinds that may oppose themselves.
@@ -222,6 +223,13 @@ def cut_counts(
     return counts
 
 
+def _opposition_gaps() -> FloatArray:
+    """(B, B) rad: the angle between azimuth bin i's direction and the reverse of bin j's."""
+    centres = (np.arange(AZIMUTH_BINS) + 0.5) * 2 * math.pi / AZIMUTH_BINS
+    gap: FloatArray = np.abs(np.angle(np.exp(1j * (centres[:, None] - centres[None, :] - math.pi))))
+    return gap
+
+
 def opposed_counts(
     thumb: NDArray[np.int64],
     finger: NDArray[np.int64],
@@ -231,10 +239,7 @@ def opposed_counts(
 ) -> NDArray[np.bool_]:
     """(...,) bool: whether histograms ``thumb`` and ``finger`` (..., B) hold directions
     within ``angle`` (rad) of each other's reverse, in bins of at least ``minimum``."""
-    centres = (np.arange(AZIMUTH_BINS) + 0.5) * 2 * math.pi / AZIMUTH_BINS
-    # Angle between thumb direction i and the reverse of finger direction j.
-    gap = np.abs(np.angle(np.exp(1j * (centres[:, None] - centres[None, :] - math.pi))))
-    within = (gap <= angle + 1e-9).astype(np.int64)
+    within = (_opposition_gaps() <= angle + 1e-9).astype(np.int64)
     t = (thumb >= minimum).astype(np.int64)
     f = (finger >= minimum).astype(np.int64)
     out: NDArray[np.bool_] = np.einsum("...i,ij,...j->...", t, within, f) > 0
@@ -287,3 +292,48 @@ def candidate_sets(
                 first, second = (a, b) if ya >= yb else (b, a)
                 sets.append(GraspingSet(t, first, second))
     return tuple(sets)
+
+
+def no_set_reason(features: Sequence[FeatureLike], *, options: PlanOptions | None = None) -> NoSets:
+    """Why ``features``, of which :func:`candidate_sets` formed no set, form none: none
+    faces sideways (no azimuth bin holds :data:`MIN_BIN_POINTS` normals within ``max_tilt``
+    of the horizontal; with the least tilt of any normal), only one does (and it is a plane),
+    or no two of those that do are opposed within ``opposition_angle`` (with the nearest
+    two and their angle from opposed, rad)."""
+    opts = options or PlanOptions()
+    ready = [prepared(f) for f in features]
+    counts = np.array(
+        [azimuth_counts(f, max_tilt=opts.max_tilt) for f in ready], dtype=np.int64
+    ).reshape(len(ready), AZIMUTH_BINS)
+    active = counts >= MIN_BIN_POINTS  # (F, B)
+    sideways = np.flatnonzero(active.any(axis=1))
+    numbers: dict[str, Number] = {
+        "features": len(ready),
+        "points": MIN_BIN_POINTS,
+        "max_tilt": opts.max_tilt,
+        "bin": 2 * math.pi / AZIMUTH_BINS,
+    }
+    if not len(sideways):
+        least = min((float(f.tilt.min()) for f in ready if len(f.tilt)), default=math.pi / 2)
+        return NoSets(NoSetKind.NONE_SIDEWAYS, numbers | {"least_tilt": least})
+    if len(sideways) == 1:
+        return NoSets(NoSetKind.ONE_SIDEWAYS, numbers | {"feature": int(ready[sideways[0]].id)})
+    # Per feature and bin, the least angle from opposed to any of the feature's bins; then
+    # per pair of features, the least over the first's bins.
+    on = active[sideways]
+    gap = _opposition_gaps()
+    nearest = np.where(on[:, None, :], gap[None], np.inf).min(axis=2)  # (S, B)
+    pair = np.where(on[:, None, :], nearest[None, :, :], np.inf).min(axis=2)  # (S, S)
+    np.fill_diagonal(pair, np.inf)
+    a, b = np.unravel_index(int(np.argmin(pair)), pair.shape)
+    return NoSets(
+        NoSetKind.NOT_OPPOSED,
+        numbers
+        | {
+            "sideways": len(sideways),
+            "angle": opts.opposition_angle,
+            "first": int(ready[sideways[a]].id),
+            "second": int(ready[sideways[b]].id),
+            "least": float(pair[a, b]),
+        },
+    )

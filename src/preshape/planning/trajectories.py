@@ -24,6 +24,7 @@ from preshape.arrays import FloatArray
 from preshape.hand import ROLES, Trajectory, TrajectoryKind, trajectory
 from preshape.planning.clearance import touching_point
 from preshape.planning.context import PlanContext
+from preshape.planning.digit_collisions import closure_overlap, overlap_numbers
 from preshape.planning.digit_planes import Slabs, point_slabs
 from preshape.planning.expansion import Opening, open_preshape
 from preshape.planning.first_contacts import FirstContacts, first_contacts, meets_object
@@ -174,6 +175,9 @@ def try_trajectory(kind: TrajectoryKind, trial: FitTrial) -> TrajectoryOutcome:
     miss = _planned_miss(closing, nominal, trial)
     if miss is not None:
         return Rejected(kind, miss)
+    meet = _digits_meet(closing, nominal, trial)
+    if meet is not None:
+        return Rejected(kind, meet, actual=per_role)
     miss = _erred_miss(closing, trial)
     if miss is not None:
         return Rejected(kind, miss, actual=per_role)
@@ -277,6 +281,25 @@ def _planned_miss(closing: Trajectory, nominal: FirstContacts, trial: FitTrial) 
         if miss is not None:
             return miss
     return None
+
+
+def _digits_meet(closing: Trajectory, nominal: FirstContacts, trial: FitTrial) -> Rejection | None:
+    """How two digits pass into each other closing together along ``closing`` from the
+    expanded preshape to their first contacts ``nominal`` at the planned pose, sampled as
+    the contacts are sought; None when they keep apart."""
+    hand = trial.context.hand
+    met = closure_overlap(
+        hand,
+        closing.start,
+        closing.rates,
+        nominal.lam[0],
+        trial.fit.abduction,
+        samples=trial.context.options.trajectory_samples,
+    )
+    if met is None:
+        return None
+    overlap, at = met
+    return Rejection(RejectionKind.DIGITS_MEET, overlap_numbers(hand, overlap) | {"at": at})
 
 
 def _erred_miss(closing: Trajectory, trial: FitTrial) -> Rejection | None:

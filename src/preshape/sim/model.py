@@ -12,7 +12,10 @@ cos θi · u + sin θi · n as in ``preshape.hand``; a coupled joint follows its
 joint equality (``q = ratio · q_driver + offset``) and every free joint has its own position
 actuator ``<digit>_<joint>``, with a torque limit, so each digit stops at its own contact.
 Links are capsules and the tip a sphere of the tip radius. Hand geoms collide with the object
-and the ground, not with each other.
+and the ground, not with each other. MuJoCo gives a contact the larger sliding friction of its
+two geoms: the hand's geoms have the hand's ``friction`` and the object's none of its own, so
+that the hand touches the object at the hand's coefficient and the object rests on the ground
+at :attr:`SimOptions.friction`.
 """
 
 from __future__ import annotations
@@ -45,7 +48,8 @@ class SimOptions:
     """Physics and actuation of a model.
 
     ``timestep`` s; ``integrator``, ``cone`` and ``impratio`` as MuJoCo names them;
-    ``friction`` the sliding friction of every contact; ``torsional_friction`` m (soft,
+    ``friction`` the sliding friction of the ground (the hand's contacts with the object take
+    the hand's own ``friction``); ``torsional_friction`` m (soft,
     rubber-coated fingertips resist spinning); ``kp`` N·m/rad and ``torque_limit`` N·m of each
     flexion actuator of a finger, the thumb's scaled by ``thumb_scale`` (it opposes both
     fingers, so by default it is as strong as the two together), ``abduction_kp`` and
@@ -187,6 +191,8 @@ def _hand_parts(
     )
     for k in range(hand.n_digits):
         _add_digit(hand_body, hand, k)
+    for geom in hand_body.iter("geom"):
+        geom.set("friction", _num(hand.friction, options.torsional_friction, 0.0001))
     equality = ET.SubElement(root, "equality")
     ET.SubElement(equality, "weld", body1="hand", body2="wrist", solref=_num(*options.weld_solref))
     for body in hand_body.iter("body"):
@@ -281,7 +287,11 @@ def _skeleton(name: str, options: SimOptions) -> tuple[ET.Element, ET.Element, E
 
 
 def _add_object(
-    asset: ET.Element, worldbody: ET.Element, pieces: Sequence[trimesh.Trimesh], mass: float
+    asset: ET.Element,
+    worldbody: ET.Element,
+    pieces: Sequence[trimesh.Trimesh],
+    mass: float,
+    options: SimOptions,
 ) -> None:
     body = ET.SubElement(worldbody, "body", name="object")
     ET.SubElement(body, "freejoint", name="object")
@@ -301,6 +311,8 @@ def _add_object(
             contype=_WORLD_TYPE,
             conaffinity=_WORLD_AFFINITY,
             condim="4",
+            # No sliding friction of its own: its contacts take the hand's or the ground's.
+            friction=_num(0.0, options.torsional_friction, 0.0001),
         )
 
 
@@ -327,6 +339,6 @@ def model_xml(
     root, asset, worldbody = _skeleton(f"preshape-{hand.name}", options)
     _hand_parts(root, worldbody, hand, T, options)
     if pieces:
-        _add_object(asset, worldbody, pieces, mass)
+        _add_object(asset, worldbody, pieces, mass, options)
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
