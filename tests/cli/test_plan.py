@@ -3,6 +3,8 @@
 import contextlib
 import io
 import json
+from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +13,8 @@ import pytest
 from PIL import Image
 
 from preshape.cli.main import main
-from preshape.planning import read_plan, validate_plan
+from preshape.planning import Plan, read_plan, validate_plan
+from preshape.planning.reasons import NoSetKind, NoSets
 from preshape.viz.plan import grasp_drawing
 
 Run = tuple[int, str, str]
@@ -192,3 +195,16 @@ def test_depth_image_with_its_camera_json(
     assert stdout.startswith(f"PRECISION task: {len(data['grasps'])} grasp(s)")
     figure = "grasp-1.png" if data["grasps"] else "object.png"
     assert (out / figure).is_file()
+
+
+def test_the_table_of_a_plan_without_sets_gives_the_reason(make_plan: Callable[..., Plan]) -> None:
+    from preshape.cli.plan import plan_table
+
+    why = NoSets(
+        NoSetKind.ONE_SIDEWAYS,
+        {"features": 2, "feature": 1, "points": 5, "max_tilt": 0.5, "bin": 0.5},
+    )
+    result = replace(make_plan("precision", []), no_sets=why)
+    lines = plan_table(result).splitlines()
+    assert lines == ["PRECISION task: 0 grasp(s), 0 failed set(s)", f"  {why.sentence}"]
+    assert lines[1].startswith("  no candidate grasping set: of the 2 features only feature 1")

@@ -123,8 +123,8 @@ def make_folder(out: Path) -> None:
 
 
 def plan_table(result: Plan) -> str:
-    """The grasps of a plan as a table in mm, then the failures' reasons and the time each
-    stage took."""
+    """The grasps of a plan as a table in mm, then the failures' reasons, why no grasping set
+    formed (when none did) and the time each stage took."""
     grasps, failures = result.grasps, result.failures
     lines = [
         f"{result.task.value.upper()} task: {len(grasps)} grasp(s), {len(failures)} failed set(s)"
@@ -146,6 +146,8 @@ def plan_table(result: Plan) -> str:
         )
     for failure in failures:
         lines.append(f"  failed {failure_label(failure)}: {failure.reason}")
+    if result.no_sets is not None:
+        lines.append(f"  {result.no_sets.sentence}")
     timings = result.timings
     if "total" in timings:
         stages = ", ".join(
