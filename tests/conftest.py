@@ -1,5 +1,5 @@
 """Suite-wide pytest hooks and fixtures: the versions in the report's header, a valid scan file's
-members, and plans built by hand from ``preshape.plan/1`` entries."""
+members, and plans built by hand from ``preshape.plan/2`` entries."""
 
 from __future__ import annotations
 
@@ -11,12 +11,18 @@ from importlib.metadata import version
 from typing import Any
 
 import pytest
+from hypothesis import settings
 
 from preshape.hand import ROLES, hand_to_dict, load_hand
 from preshape.planning import Plan, plan_from_dict
 from preshape.sensing.objects import cuboid
 from preshape.sensing.scanfile import write_scanset
 from preshape.sensing.striper import scan_object
+
+# The suite is deterministic: hypothesis draws the same examples on every run and machine,
+# and keeps no database of past failures that would make one machine's run differ.
+settings.register_profile("deterministic", derandomize=True, database=None)
+settings.load_profile("deterministic")
 
 #: Packages whose versions decide what the suite and the linters find.
 REPORTED = ("numpy", "scipy", "trimesh", "mujoco", "ruff", "mypy", "hypothesis")
@@ -131,13 +137,14 @@ def plan_data(
     known = {f["id"] for f in features}
     features += [feature_entry(i) for i in sorted(named - known)]
     return {
-        "schema": "preshape.plan/1",
+        "schema": "preshape.plan/2",
         "input": {
             "kind": "scene",
             "source": "test",
             "T_world_object": None,
             "n_views": 1,
             "n_points": 100,
+            "views": [],
         },
         "hand": hand_to_dict(load_hand("paper")),
         "task": task,

@@ -45,7 +45,7 @@ def test_table_and_files(cuboid_run: tuple[Path, Run]) -> None:
     assert code == 0
     data = _plan(out)
     validate_plan(data)
-    assert data["schema"] == "preshape.plan/1"
+    assert data["schema"] == "preshape.plan/2"
     assert data["input"]["kind"] == "scene"
     lines = stdout.splitlines()
     grasps, failures = data["grasps"], data["failures"]
@@ -192,6 +192,15 @@ def test_depth_image_with_its_camera_json(
     validate_plan(data)
     assert data["input"]["kind"] == "depth"
     assert data["input"]["n_views"] == 1
+    (view,) = data["input"]["views"]
+    assert view["intrinsics"] == [f, f, cols / 2, rows / 2]
+    assert view["T_world_sensor"] == T
+    assert view["shape"] == [rows, cols]
+    planned = read_plan(out / "plan.json")
+    for grasp in planned.grasps:
+        points = np.array([contact.point for contact in grasp.contacts])
+        row, col, _ = planned.input.views[0].pixels(points).T
+        assert np.all((row >= 0) & (row < rows) & (col >= 0) & (col < cols))
     assert stdout.startswith(f"PRECISION task: {len(data['grasps'])} grasp(s)")
     figure = "grasp-1.png" if data["grasps"] else "object.png"
     assert (out / figure).is_file()

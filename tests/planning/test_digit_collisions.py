@@ -88,9 +88,10 @@ def test_segment_distance_is_the_least_over_the_segments_points(
     a = np.asarray(p0) + s * np.subtract(p1, p0)
     b = np.asarray(q0) + s * np.subtract(q1, q0)
     dense = float(np.min(np.linalg.norm(a[:, None] - b[None], axis=-1)))
-    # Never more than any two points' distance; within the grid's spacing of the least.
+    # Never more than any two points' distance (but for a segment under a nanometre, taken
+    # as its first point); within the grid's spacing of the least.
     step = (np.linalg.norm(np.subtract(p1, p0)) + np.linalg.norm(np.subtract(q1, q0))) / 400
-    assert distance <= dense + 1e-12
+    assert distance <= dense + 1e-9
     assert distance >= dense - step - 1e-12
 
 

@@ -186,7 +186,7 @@ def test_expanded_preshape_clears_the_object_at_every_corner_of_the_wrist_error_
 def test_plan_files_validate_and_record_the_scanned_pose(scene: str) -> None:
     result = _plan(scene, "lateral")
     data = validate_plan(plan_to_dict(result))
-    assert data["schema"] == "preshape.plan/1"
+    assert data["schema"] == "preshape.plan/2"
     assert data["input"]["kind"] == "scene"
     np.testing.assert_allclose(data["input"]["T_world_object"], np.eye(4), atol=1e-9)
     assert data["grasps"][0]["trajectory"] in [k.value for k in TrajectoryKind]

@@ -108,3 +108,49 @@ def test_the_simulator_starts_from_the_joints_asked_for(plans: dict[str, Any]) -
     np.testing.assert_array_equal(fitted.joints, best.joints["preshape"].joints)
     assert not np.array_equal(expanded.joints, fitted.joints)  # expansion opened the hand
     np.testing.assert_array_equal(fitted.T_world_palm, expanded.T_world_palm)
+
+
+def test_a_plan_1_file_is_read_as_the_current_schema(plans: dict[str, Any]) -> None:
+    old = json.loads(json.dumps(plans["cuboid/lateral"]))
+    old["schema"] = "preshape.plan/1"
+    del old["input"]["views"]
+    read = plan_from_dict(old)
+    assert read.input.views == ()
+    again = plan_to_dict(read)
+    assert again["schema"] == "preshape.plan/2"
+    assert again["input"]["views"] == []
+    assert again["grasps"] == plans["cuboid/lateral"]["grasps"]
+
+
+def test_every_contact_projects_into_the_views_that_see_it(plans: dict[str, Any]) -> None:
+    """The striper's two orthographic views: each contact falls inside the grid of a view, at
+    a depth no nearer the sensor than the surface the view saw there."""
+    read = plan_from_dict(plans["cuboid/lateral"])
+    assert len(read.input.views) == 2
+    scans = prepare("cuboid").scans
+    assert scans is not None
+    for grasp in read.grasps:
+        points = np.array([c.point for c in grasp.contacts])
+        inside = np.zeros(len(points), dtype=bool)
+        for record, view in zip(read.input.views, scans.views, strict=True):
+            assert record.shape == view.shape
+            assert record.intrinsics is None
+            row, col, depth = record.pixels(points).T
+            within = (
+                (row >= 0) & (row <= view.shape[0] - 1) & (col >= 0) & (col <= view.shape[1] - 1)
+            )
+            inside |= within
+            r, c = np.rint(row[within]).astype(int), np.rint(col[within]).astype(int)
+            seen = view.depth[r, c]
+            # Occluded or unseen sides lie behind what the view saw: never in front of it.
+            assert np.all(~np.isfinite(seen) | (depth[within] >= seen - 0.003))
+        assert inside.all()
+
+
+def test_a_view_without_a_projection_is_refused(plans: dict[str, Any]) -> None:
+    data = json.loads(json.dumps(plans["cuboid/lateral"]))
+    data["input"]["views"][0]["pixel_size"] = None
+    with pytest.raises(
+        PlanningError, match=r"input\.views\[0\]: expected intrinsics, or pixel_size"
+    ):
+        plan_from_dict(data)

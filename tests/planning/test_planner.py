@@ -243,7 +243,7 @@ def test_plan_file_round_trip_and_schema_errors_name_the_field(tmp_path: Path) -
     with pytest.raises(PlanningError, match=r"contacts\[1\]\.normal: missing"):
         validate_plan(broken)
     broken = json.loads(json.dumps(data))
-    broken["schema"] = "preshape.plan/2"
+    broken["schema"] = "preshape.plan/3"
     with pytest.raises(PlanningError, match=r"plan\.schema"):
         validate_plan(broken)
     # A bad plan file is not written either.

@@ -4,7 +4,7 @@ INPUT is a built-in scene (``cuboid``, ``small-cuboid``, ``sphere``, ``complex``
 scan file, a depth image (its camera JSON beside it, same name) or a point cloud (``.ply``,
 ``.pcd``). The command
 prints a table of the grasps, best first, and the failed sets with their reasons, and writes
-``plan.json`` (schema ``preshape.plan/1``) and the figures (``grasp-1.png`` … for the best
+``plan.json`` (schema ``preshape.plan/2``) and the figures (``grasp-1.png`` … for the best
 grasps, or ``object.png`` when none is found) into ``--out``. With ``--json`` the plan file
 is printed to stdout and nothing else is.
 """

@@ -27,7 +27,7 @@ def register(subparsers: Any) -> None:
         description="Execute a plan file's grasp in MuJoCo at zero wrist error and under "
         "--trials errors drawn uniformly in +-WRIST_ERROR.",
     )
-    parser.add_argument("plan", metavar="PLAN.json", help="plan file (preshape.plan/1)")
+    parser.add_argument("plan", metavar="PLAN.json", help="plan file (preshape.plan/2)")
     parser.add_argument(
         "--object",
         required=True,

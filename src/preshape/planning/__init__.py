@@ -8,7 +8,7 @@ several tasks;
 :class:`Grasp` values and the :class:`Failure` of every set that gave none;
 :func:`plan_to_dict` / :func:`write_plan` (:func:`write_plan_data` for the dict) /
 :func:`read_plan` (:func:`read_plan_data` for the dict, :func:`plan_from_dict` from it) give
-the plan file (``"schema": "preshape.plan/1"``) and take it back into a :class:`Plan`.
+the plan file (``"schema": "preshape.plan/2"``) and take it back into a :class:`Plan`.
 
 The modules, in the order a plan goes through them: ``inputs`` (the task, the hand, and
 :func:`prepare`), ``wrist_error`` (the error box and its corner poses), ``obstacles`` (the

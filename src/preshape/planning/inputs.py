@@ -12,7 +12,7 @@ import numpy as np
 from preshape.errors import PlanningError
 from preshape.hand import Hand, Preshape, load_hand
 from preshape.planning.options import PlanOptions
-from preshape.planning.result import PlanInput, Prepared
+from preshape.planning.result import PlanInput, Prepared, ViewRecord
 from preshape.segmentation import SegmentOptions, segment
 from preshape.sensing.fusion import TABLE_HEIGHT, fuse
 from preshape.sensing.readers import read_input
@@ -121,7 +121,12 @@ def prepare(
         obstacles=cloud.points,
         obstacle_normals=cloud.normals,
         plan_input=PlanInput(
-            kind=kind, source=name, T_world_object=pose, n_views=n_views, n_points=n_points
+            kind=kind,
+            source=name,
+            T_world_object=pose,
+            n_views=n_views,
+            n_points=n_points,
+            views=() if isinstance(data, PointCloud) else tuple(map(ViewRecord.of, data.views)),
         ),
         sensing=sensed - start,
         segmentation=segmented - sensed,

@@ -1,22 +1,25 @@
-"""The plan file (JSON, ``"schema": "preshape.plan/1"``): writing, reading and validation.
+"""The plan file (JSON, ``"schema": "preshape.plan/2"``): writing, reading and validation.
 
 Top level: ``schema``; ``input`` (``kind``, ``source``, ``T_world_object`` 4x4 or null,
-``n_views``, ``n_points``); ``hand`` (every field of the hand description, as
-``preshape.hand.hand_to_dict`` gives it); ``task``; ``wrist_error`` [x, y, z] m; ``features``
-(``id``, ``kind``, ``params``, ``area`` m², ``centroid`` m, ``normal`` the mean outward unit
-normal); ``timings`` (seconds per stage); ``grasps``, best first; ``failures`` (``thumb``,
-``finger1``, ``finger2`` feature ids and ``reason``). Each grasp: ``strategy``
-("Lateral-Distal"), ``preshape``, ``trajectory``, ``digit_features`` (feature id per role),
-``wrist_pose`` (``position`` m, ``quaternion_wxyz``, ``matrix`` 4x4 ``T_world_palm``),
-``aperture_plane_z`` m, ``joints`` (``preshape``, ``expanded``, ``grasp``: ``thumb``,
-``finger1``, ``finger2`` joint lists in radians, proximal first, and ``abduction``),
-``contacts`` (``digit``, ``point``, ``normal``, ``feature``, ``link``), ``closure``
-(``projected`` and ``actual`` root sums of squares in metres and per-role ``digits``),
-``leeway`` (``clearance`` m, ``wrist_error`` [x, y, z] m, ``travel`` rad), ``quality``
-(``min_friction`` in the contacts' plane, null when no friction suffices; ``force_closure``
-and ``epsilon`` in 3-D; ``friction``), ``task_deviation``, ``trajectories`` (a note per
-trajectory tried, a sentence that begins "chosen: ", "not chosen: " or "rejected: " and says
-why) and ``score`` (lower ranks first). SI units throughout.
+``n_views``, ``n_points``, ``views``: per range view its ``T_world_sensor`` 4x4 as used,
+``shape`` [H, W], and pinhole ``intrinsics`` [fx, fy, cx, cy] or, for an orthographic grid,
+``pixel_size`` m and ``origin`` [x, y] m, the others null); ``hand`` (every field of the
+hand description, as ``preshape.hand.hand_to_dict`` gives it); ``task``; ``wrist_error`` [x,
+y, z] m; ``features`` (``id``, ``kind``, ``params``, ``area`` m², ``centroid`` m, ``normal``
+the mean outward unit normal); ``timings`` (seconds per stage); ``grasps``, best first;
+``failures`` (``thumb``, ``finger1``, ``finger2`` feature ids and ``reason``). Each grasp:
+``strategy`` ("Lateral-Distal"), ``preshape``, ``trajectory``, ``digit_features`` (feature
+id per role), ``wrist_pose`` (``position`` m, ``quaternion_wxyz``, ``matrix`` 4x4
+``T_world_palm``), ``aperture_plane_z`` m, ``joints`` (``preshape``, ``expanded``,
+``grasp``: ``thumb``, ``finger1``, ``finger2`` joint lists in radians, proximal first, and
+``abduction``), ``contacts`` (``digit``, ``point``, ``normal``, ``feature``, ``link``),
+``closure`` (``projected`` and ``actual`` root sums of squares in metres and per-role
+``digits``), ``leeway`` (``clearance`` m, ``wrist_error`` [x, y, z] m, ``travel`` rad),
+``quality`` (``min_friction`` in the contacts' plane, null when no friction suffices;
+``force_closure`` and ``epsilon`` in 3-D; ``friction``), ``task_deviation``,
+``trajectories`` (a note per trajectory tried, a sentence that begins "chosen: ", "not
+chosen: " or "rejected: " and says why) and ``score`` (lower ranks first). SI units
+throughout.
 
 :func:`read_plan` gives a file back as the :class:`~preshape.planning.Plan` it was written
 from, with what the file keeps: each feature's summary (:class:`RecordedFeature`, its
@@ -62,8 +65,10 @@ from preshape.planning.result import (
     Plan,
     PlanInput,
     Quality,
+    ViewRecord,
 )
 from preshape.planning.sets import FeatureLike, GraspingSet
+from preshape.sensing.scan import Intrinsics
 
 
 def _floats(array: Any) -> Any:
@@ -132,6 +137,17 @@ def _feature(feature: FeatureLike) -> dict[str, Any]:
         "area": float(feature.area),
         "centroid": _floats(centroid),
         "normal": _floats(normal),
+    }
+
+
+def _view(view: ViewRecord) -> dict[str, Any]:
+    k = view.intrinsics
+    return {
+        "T_world_sensor": _floats(view.T_world_sensor),
+        "shape": list(view.shape),
+        "intrinsics": None if k is None else [k.fx, k.fy, k.cx, k.cy],
+        "pixel_size": view.pixel_size,
+        "origin": None if view.origin is None else _floats(view.origin),
     }
 
 
@@ -209,6 +225,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
             "T_world_object": None if T is None else _floats(T),
             "n_views": int(plan.input.n_views),
             "n_points": int(plan.input.n_points),
+            "views": [_view(v) for v in plan.input.views],
         },
         "hand": hand_to_dict(plan.hand),
         "task": plan.task.value,
@@ -271,6 +288,7 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
             T_world_object=None if T is None else np.array(T, dtype=float),
             n_views=source["n_views"],
             n_points=source["n_points"],
+            views=tuple(_recorded_view(v) for v in source["views"]),
         ),
         hand=hand,
         task=Preshape.parse(data["task"]),
@@ -281,6 +299,18 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
         failures=tuple(
             Failure(_grasping_set(f), RecordedReason(f["reason"])) for f in data["failures"]
         ),
+    )
+
+
+def _recorded_view(entry: Mapping[str, Any]) -> ViewRecord:
+    k, origin = entry["intrinsics"], entry["origin"]
+    h, w = entry["shape"]
+    return ViewRecord(
+        T_world_sensor=np.array(entry["T_world_sensor"], dtype=float),
+        shape=(int(h), int(w)),
+        intrinsics=None if k is None else Intrinsics(*(float(v) for v in k)),
+        pixel_size=None if entry["pixel_size"] is None else float(entry["pixel_size"]),
+        origin=None if origin is None else np.array(origin, dtype=float),
     )
 
 

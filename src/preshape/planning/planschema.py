@@ -11,14 +11,17 @@ from typing import Any, get_args
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from preshape.errors import HandError, PlanningError
+from preshape.errors import HandError, PlanningError, SensingError
 from preshape.files import finite_number, shown
 from preshape.hand import ROLES, Hand, apply_coupling, hand_from_dict
 from preshape.planning.reasons import NoteKind
 from preshape.segmentation.models import Kind
-from preshape.sensing.scan import MAX_COORDINATE
+from preshape.sensing.scan import MAX_COORDINATE, Intrinsics
 
-SCHEMA = "preshape.plan/1"
+SCHEMA = "preshape.plan/2"
+#: Earlier schemas read, each as the current one: a ``preshape.plan/1`` file has no
+#: ``input.views``.
+READ_SCHEMAS = ("preshape.plan/1", SCHEMA)
 
 #: How far (radians) a plan's joint value may lie outside its limit, or off its coupling:
 #: rounding in the planner's arithmetic, far below anything a hand can tell apart.
@@ -207,6 +210,41 @@ def _notes(value: Any, path: str) -> None:
             raise _fail(f"{path}.{kind}", f"a sentence beginning {begins}", note)
 
 
+def _optional(check: Check) -> Check:
+    def optional(value: Any, path: str) -> None:
+        if value is not None:
+            check(value, path)
+
+    return optional
+
+
+def _projection(value: Any, path: str) -> None:
+    """A view's ``intrinsics`` and orthographic ``pixel_size`` and ``origin``: one of the two."""
+    pinhole = value["intrinsics"] is not None
+    orthographic = value["pixel_size"] is not None and value["origin"] is not None
+    if pinhole == orthographic or (pinhole and value["pixel_size"] is not None):
+        raise _fail(path, "intrinsics, or pixel_size and origin (the others null)", value)
+    if pinhole:
+        fx, fy, cx, cy = value["intrinsics"]
+        try:
+            Intrinsics(fx, fy, cx, cy)
+        except SensingError as error:
+            raise _fail(f"{path}.intrinsics", str(error), value["intrinsics"]) from None
+
+
+def _view_check(value: Any, path: str) -> None:
+    _record(
+        {
+            "T_world_sensor": _matrix,
+            "shape": _vector(2, _count_check),
+            "intrinsics": _optional(_vector(4)),
+            "pixel_size": _optional(_at_least(1e-9, "a pixel size > 0 (m)")),
+            "origin": _optional(_vector(2, _coordinate)),
+        }
+    )(value, path)
+    _projection(value, path)
+
+
 _JOINT_STATE = _record(
     {
         "thumb": _vector(None),
@@ -268,7 +306,7 @@ _GRASP = _record(
 )
 _PLAN = _record(
     {
-        "schema": _choice((SCHEMA,)),
+        "schema": _choice(READ_SCHEMAS),
         "input": _record(
             {
                 "kind": _str_check,
@@ -276,6 +314,7 @@ _PLAN = _record(
                 "T_world_object": _optional_matrix,
                 "n_views": _count_check,
                 "n_points": _count_check,
+                "views": _list_of(_view_check),
             }
         ),
         "hand": _record({"name": _str_check}, extra=True),
@@ -419,9 +458,22 @@ def _against_hand_and_features(data: dict[str, Any], hand: Hand) -> None:
             _known_feature(ids, failure[role], f"plan.failures[{f}].{role}")
 
 
+def _upgraded(data: Any) -> Any:
+    """A ``preshape.plan/1`` document as the current schema has it (a copy, with no
+    ``input.views``); anything else as it is."""
+    if not (isinstance(data, dict) and data.get("schema") == READ_SCHEMAS[0]):
+        return data
+    upgraded = {**data, "schema": SCHEMA}
+    source = data.get("input")
+    if isinstance(source, dict) and "views" not in source:
+        upgraded["input"] = {**source, "views": []}
+    return upgraded
+
+
 def validate_plan(data: Any) -> dict[str, Any]:
     """Check ``data`` against the plan file schema and its own hand; returns it, or raises
     :class:`PlanningError` naming the first bad field (``plan.grasps[0].wrist_pose.matrix``).
+    A document of an earlier schema (:data:`READ_SCHEMAS`) is returned as the current one.
 
     Beyond the schema: quantities that cannot be negative (distances, errors, friction,
     timings) are not; every joint list has the hand's joint count, inside its limits and on
@@ -429,6 +481,7 @@ def validate_plan(data: Any) -> dict[str, Any]:
     contacts name one of the hand's links; the feature ids of ``digit_features``,
     ``contacts`` and ``failures`` are among ``features``.
     """
+    data = _upgraded(data)
     _PLAN(data, "plan")
     try:
         hand = hand_from_dict(data["hand"])

@@ -5,11 +5,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numpy as np
+
 from preshape.arrays import FloatArray
 from preshape.hand import ROLES, Hand, Preshape, Strategy
 from preshape.planning.reasons import FailureKind, NoGrasp, NoSets, Note, RecordedReason
 from preshape.planning.sets import FeatureLike, GraspingSet
-from preshape.sensing.scan import ScanSet
+from preshape.sensing.scan import Intrinsics, RangeScan, ScanSet
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,16 +124,61 @@ class Failure:
 
 
 @dataclass(frozen=True, eq=False)
+class ViewRecord:
+    """One range view planned on, enough to project a world point into its image: the pose
+    ``T_world_sensor`` (4, 4) as used (after any correction of the frame), the grid
+    ``shape`` (H, W), and the projection: pinhole ``intrinsics``, or for an orthographic grid
+    its ``pixel_size`` (m) and ``origin`` (2,) m, the sensor-frame x, y of pixel (0, 0)."""
+
+    T_world_sensor: FloatArray
+    shape: tuple[int, int]
+    intrinsics: Intrinsics | None = None
+    pixel_size: float | None = None
+    origin: FloatArray | None = None
+
+    @classmethod
+    def of(cls, view: RangeScan) -> ViewRecord:
+        """The record of ``view``."""
+        pinhole = view.intrinsics is not None
+        return cls(
+            T_world_sensor=view.T_world_sensor,
+            shape=view.shape,
+            intrinsics=view.intrinsics,
+            pixel_size=None if pinhole else view.pixel_size,
+            origin=None if pinhole else view.origin,
+        )
+
+    def pixels(self, points: FloatArray) -> FloatArray:
+        """(N, 2) float, the (row, column) at which world ``points`` (N, 3) m fall in the
+        view's grid, and their depth along the sensor's z: (N, 3) as (row, column, depth)."""
+        T = np.linalg.inv(self.T_world_sensor)
+        p = np.asarray(points, dtype=float) @ T[:3, :3].T + T[:3, 3]
+        if self.intrinsics is not None:
+            k = self.intrinsics
+            col, row = k.fx * p[:, 0] / p[:, 2] + k.cx, k.fy * p[:, 1] / p[:, 2] + k.cy
+        else:
+            # An orthographic record has both (the plan file's validation sees to it).
+            assert self.pixel_size is not None
+            assert self.origin is not None
+            col = (p[:, 0] - self.origin[0]) / self.pixel_size
+            row = (p[:, 1] - self.origin[1]) / self.pixel_size
+        out: FloatArray = np.stack([row, col, p[:, 2]], axis=1)
+        return out
+
+
+@dataclass(frozen=True, eq=False)
 class PlanInput:
     """What was planned on: ``kind`` (``scene``, ``mesh``, ``scan``, ``depth``, ``cloud``,
     ``scanset`` or ``features``), a ``source`` description, the pose ``T_world_object``
-    (4, 4) a mesh was scanned in (None otherwise), and ``n_views``/``n_points`` of the data."""
+    (4, 4) a mesh was scanned in (None otherwise), ``n_views``/``n_points`` of the data, and
+    the range ``views`` (none for a point cloud or features)."""
 
     kind: str
     source: str
     T_world_object: FloatArray | None = None
     n_views: int = 0
     n_points: int = 0
+    views: tuple[ViewRecord, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
