@@ -202,6 +202,25 @@ def shown(value: object) -> str:
     return _SHOWN.repr(value)
 
 
+def inside(folder: Path, value: object, where: str, *, error: ErrorClass, of: str) -> Path:
+    """``folder / value`` for a relative path ``value`` (a document's string) that stays
+    inside ``folder`` after following symbolic links; ``where`` names the field, ``of`` the
+    document whose folder it is ("the manifest")."""
+    if not isinstance(value, str) or not value.strip() or "\0" in value:
+        raise error(f"{where}: expected a path relative to {of}, got {shown(value)}")
+    path = folder / value
+    try:
+        root = folder.resolve()
+        within = path.resolve().is_relative_to(root)
+    except (OSError, RuntimeError) as failure:  # RuntimeError: a loop of symbolic links
+        raise error(f"{where}: {shown(value)} cannot be followed ({failure})") from None
+    if not within:
+        raise error(
+            f"{where}: expected a path inside {of}'s folder {str(root)!r}, got {shown(value)}"
+        )
+    return path
+
+
 # ---- numpy arrays -------------------------------------------------------------------------
 
 _NPY_MAGIC = b"\x93NUMPY"

@@ -18,9 +18,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from preshape.cli.hand import add_hand_argument, add_wrist_error_argument
+from preshape.cli.segment import add_input_arguments, input_options
 from preshape.errors import PlanningError
 from preshape.hand import ROLES, load_hand
 from preshape.planning import PLANNED_TASKS
+from preshape.sensing.readers import read_input
+from preshape.sensing.scan import PointCloud, ScanSet
 from preshape.viz.plan import format_deviation
 
 if TYPE_CHECKING:
@@ -42,12 +45,14 @@ def register(subparsers: Any) -> None:
         description=(
             "Plan grasps for TASK on INPUT: a built-in scene "
             f"({', '.join(scene_names())}), a mesh, a scan file (.npz), a depth image "
-            "(.png/.npy with its camera .json beside it) or a point cloud (.ply/.pcd). "
+            "(.png/.npy with --camera, or its camera .json beside it), a scene (.json with "
+            "'views', or a .conf), a range-grid PLY or a point cloud (.ply/.pcd). "
             "Prints the grasps best first and the failed sets with their reasons; writes "
             "plan.json and figures into --out."
         ),
     )
     parser.add_argument("input", metavar="INPUT", help="built-in scene name or input file")
+    add_input_arguments(parser)
     parser.add_argument(
         "--task", required=True, choices=[t.value for t in PLANNED_TASKS], help="the grasp's task"
     )
@@ -71,7 +76,10 @@ def run(args: argparse.Namespace) -> int:
     """Run ``preshape plan`` and return the exit code."""
     from preshape.planning import plan_to_dict
 
-    result = plan_input(args.input, task=args.task, hand=args.hand, wrist_error=args.wrist_error)
+    options = input_options(args)
+    # Read here only when options say how: a plain path keeps its own kind in the plan file.
+    source = read_input(args.input, **options) if options else args.input
+    result = plan_input(source, task=args.task, hand=args.hand, wrist_error=args.wrist_error)
     data = plan_to_dict(result)
     written = write_outputs(result, data, Path(args.out), title=args.input)
     if args.json:
@@ -84,12 +92,18 @@ def run(args: argparse.Namespace) -> int:
 
 
 def plan_input(
-    text: str, *, task: str, hand: str, wrist_error: float, options: PlanOptions | None = None
+    source: str | ScanSet | PointCloud,
+    *,
+    task: str,
+    hand: str,
+    wrist_error: float,
+    options: PlanOptions | None = None,
 ) -> Plan:
-    """Plan ``task`` on INPUT ``text`` (scene name or file) with hand ``hand`` (name or file)."""
+    """Plan ``task`` on INPUT ``source`` (scene name, file, or the data read from one) with hand
+    ``hand`` (name or file)."""
     from preshape.planning import plan
 
-    return plan(text, task=task, hand=load_hand(hand), wrist_error=wrist_error, options=options)
+    return plan(source, task=task, hand=load_hand(hand), wrist_error=wrist_error, options=options)
 
 
 def write_outputs(

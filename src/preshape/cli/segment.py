@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 from typing import Any
 
 import numpy as np
@@ -27,13 +28,15 @@ def register(subparsers: Any) -> None:
             "the graspable features (those the 4 mm contact disk of an 8 mm fingertip fits on, "
             "of at least the tip's disk in area) in mm. INPUT is "
             "a scan file (.npz), a mesh (scanned with the striper's defaults), a depth image "
-            "(.png or .npy beside its camera .json) or a point cloud (.ply, .pcd), which is "
-            "resampled onto one virtual range view per view id."
+            "(.png or .npy, with --camera or its camera .json beside it), a scene (.json with "
+            "'views', or a .conf of range-grid PLYs), a PLY with a range_grid, or a point "
+            "cloud (.ply, .pcd), which is resampled onto one virtual range view per view id."
         ),
     )
     parser.add_argument(
-        "input", metavar="INPUT", help="scan, mesh, depth image or point cloud file"
+        "input", metavar="INPUT", help="scan, mesh, depth image, scene or point cloud file"
     )
+    add_input_arguments(parser)
     parser.add_argument(
         "--json", action="store_true", help="print the features and timings as JSON (SI units)"
     )
@@ -51,9 +54,54 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(func=run)
 
 
+def add_input_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of reading INPUT: ``--camera``, ``--pose``, ``--mask`` and ``--up``."""
+    parser.add_argument(
+        "--camera",
+        metavar="FILE",
+        help="the depth image's camera: a camera .json, an .intr or a CameraInfo .yaml/.yml "
+        "(default: the image's name with .json)",
+    )
+    parser.add_argument(
+        "--pose",
+        metavar="FILE",
+        help="camera-to-world pose, a .tf or a 4x4 .json; overrides the camera file's pose "
+        "(for a range-grid PLY: its frame's pose)",
+    )
+    parser.add_argument(
+        "--mask", metavar="PNG", help="keep only the depth image's pixels where this is non-zero"
+    )
+    parser.add_argument(
+        "--up",
+        metavar="X,Y,Z",
+        type=_up,
+        help="the direction that is up in a scene, .conf or range-grid PLY: turned to +z, the "
+        "lowest point put at z = 0",
+    )
+
+
+def _up(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z, got {text!r}")
+    return values
+
+
+def input_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The reader options (:func:`~preshape.sensing.readers.read_input`) the command line
+    gave."""
+    names = ("camera", "pose", "mask", "up")
+    return {name: getattr(args, name) for name in names if getattr(args, name) is not None}
+
+
 def run(args: argparse.Namespace) -> int:
     """Read, segment, print; optionally evaluate and draw."""
-    data = range_views(read_input(args.input))
+    start = time.perf_counter()
+    data = range_views(read_input(args.input, **input_options(args)))
+    read = time.perf_counter() - start
     if args.evaluate and any(view.labels is None for view in data.views):
         raise SegmentationError(
             f"{args.input}: --evaluate needs ground-truth labels in every view; a simulated "
@@ -71,6 +119,11 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(out, indent=2))
     else:
         print(table(seg))
+        points = sum(int(view.valid.sum()) for view in data.views)
+        print(
+            f"{points} points in {len(data.views)} view(s) of {data.source or args.input}, "
+            f"read in {read * 1e3:.0f} ms"
+        )
         if evaluation is not None:
             print(evaluation_text(evaluation))
     if args.figure:

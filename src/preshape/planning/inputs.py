@@ -46,7 +46,15 @@ def _above_table(cloud: PointCloud) -> PointCloud:
     )
 
 
-_KINDS = {".npz": "scan", ".png": "depth", ".npy": "depth", ".pcd": "cloud", ".ply": "cloud"}
+_KINDS = {
+    ".npz": "scan",
+    ".png": "depth",
+    ".npy": "depth",
+    ".pcd": "cloud",
+    ".ply": "cloud",
+    ".json": "scanset",
+    ".conf": "scanset",
+}
 
 
 def bad_source(source: object, *, more: str = "") -> PlanningError:

@@ -67,9 +67,20 @@ def _cloud(
     )
 
 
+def check_vertices(path: str | Path, vertices: FloatArray) -> None:
+    """Refuse a file's ``vertices`` (N, 3) m unless every one is finite and within
+    :data:`~preshape.sensing.scan.MAX_COORDINATE`, naming ``path``."""
+    if not np.all(np.isfinite(vertices)):
+        raise SensingError(f"{path}: a vertex is not finite (NaN or infinite coordinates)")
+    try:
+        check_coordinates("vertices", vertices)
+    except SensingError as error:
+        raise SensingError(f"{path}: {error}") from None
+
+
 def ply_has_faces(path: str | Path, *, max_elements: int = MAX_ELEMENTS) -> bool:
     """Whether a PLY file describes a mesh (a non-empty ``face`` element) rather than a cloud."""
-    header = _ply_header(path, max_elements=max_elements)
+    header = ply_header(path, max_elements=max_elements)
     return "face" in header and header["face"].count > 0
 
 
@@ -77,7 +88,7 @@ def ply_has_faces(path: str | Path, *, max_elements: int = MAX_ELEMENTS) -> bool
 _PLY_MAX_HEADER = 64 << 10
 
 
-def _ply_header(path: str | Path, *, max_elements: int) -> Any:
+def ply_header(path: str | Path, *, max_elements: int) -> Any:
     """The header of a PLY file (plyfile's, without data), its element counts checked against
     ``max_elements`` and against the bytes that follow it, before any data is read."""
     import plyfile
@@ -126,12 +137,15 @@ def _ply_row_bytes(element: Any, *, text: bool) -> int:
     return sum(np.dtype(getattr(p, "len_dtype", p.val_dtype)).itemsize for p in element.properties)
 
 
-def _read_plydata(path: str | Path, *, max_elements: int) -> Any:
+def read_plydata(path: str | Path, *, max_elements: int) -> Any:
     import plyfile
 
-    _ply_header(path, max_elements=max_elements)
+    ply_header(path, max_elements=max_elements)
     try:
-        return plyfile.PlyData.read(str(path), mmap=False)
+        with warnings.catch_warnings():
+            # plyfile's ascii reader warns of every empty list (a range_grid's no-return cell).
+            warnings.filterwarnings("ignore", "loadtxt: input contained no data", UserWarning)
+            return plyfile.PlyData.read(str(path), mmap=False)
     except (plyfile.PlyParseError, ValueError, OSError, UnicodeDecodeError, IndexError) as error:
         raise SensingError(f"{path}: not a readable PLY file ({error})") from None
 
@@ -145,7 +159,7 @@ def read_ply(
 ) -> PointCloud:
     """The vertices of a PLY file (ascii or binary) as a :class:`PointCloud`; a header that
     declares more than ``max_elements`` of an element is refused before its data is read."""
-    data = _read_plydata(path, max_elements=max_elements)
+    data = read_plydata(path, max_elements=max_elements)
     if "vertex" not in data:
         raise SensingError(f"{path}: PLY file has no 'vertex' element")
     vertex = data["vertex"]

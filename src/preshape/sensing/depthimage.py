@@ -1,6 +1,7 @@
-"""Depth camera images: a 16-bit PNG in millimetres or a ``.npy`` in metres, with a camera JSON.
+"""Depth camera images: a 16-bit PNG in millimetres or a ``.npy`` in metres, with a camera file.
 
-The camera file is a JSON object::
+The camera file is a camera JSON, an ``.intr`` file or a CameraInfo YAML
+(:mod:`preshape.sensing.camera`). The camera JSON is an object::
 
     {"fx": 525.0, "fy": 525.0, "cx": 319.5, "cy": 239.5,
      "T_world_camera": [[1, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, 0.8], [0, 0, 0, 1]],
@@ -12,6 +13,11 @@ the optical axis; pixel (row r, column c) looks through ``((c - cx) / fx, (r - c
 the metres per PNG unit, default 0.001 (millimetres), from 1e-6 to 1. Depth is measured along
 z; 0 in a PNG, and 0 or NaN in a ``.npy``, mean no return. A ``.npy`` of shape (H, W, 1) is
 taken as (H, W).
+
+A pose file (``pose=``, :func:`~preshape.sensing.camera.read_pose`) overrides the camera
+file's pose; with neither, the camera frame is the world. A mask (``mask=``, a PNG of the
+depth's H x W, 8 or 16 bits, greyscale or colour) keeps the pixels where it is non-zero (in
+any channel) and drops the others, as no return.
 """
 
 from __future__ import annotations
@@ -25,66 +31,21 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from preshape.arrays import FloatArray
+from preshape.arrays import BoolArray, FloatArray
 from preshape.errors import SensingError
-from preshape.files import MAX_ELEMENTS, check_count, finite_number, read_json, read_npy, shown
-from preshape.sensing.scan import Intrinsics, RangeScan, ScanSet, check_transform
-
-_INTRINSICS = ("fx", "fy", "cx", "cy")
-#: Finest depth unit of a PNG (m): a micrometre.
-MIN_DEPTH_SCALE = 1e-6
+from preshape.files import MAX_ELEMENTS, check_count, read_npy
+from preshape.sensing.camera import read_camera, read_pose
+from preshape.sensing.scan import RangeScan, ScanSet
 
 
-def read_camera(path: str | Path) -> tuple[Intrinsics, FloatArray, float]:
-    """Intrinsics, ``T_world_camera`` (4, 4) and ``depth_scale`` (m per PNG unit) of a camera
-    JSON file (see the module for its keys)."""
-    data = read_json(path, error=SensingError, what="camera file")
-    if not isinstance(data, dict):
-        raise SensingError(f"{path}: the camera file must hold a JSON object")
-    missing = [key for key in (*_INTRINSICS, "T_world_camera") if key not in data]
-    if missing:
-        raise SensingError(f"{path}: camera file lacks {', '.join(missing)}")
-    values = {
-        key: _number(path, key, data.get(key, 0.001)) for key in (*_INTRINSICS, "depth_scale")
-    }
-    if not MIN_DEPTH_SCALE <= values["depth_scale"] <= 1.0:
-        raise SensingError(
-            f"{path}: 'depth_scale' must be in [{MIN_DEPTH_SCALE:g}, 1] m per PNG unit, "
-            f"got {values['depth_scale']}"
-        )
-    rows = data["T_world_camera"]
-    if not (
-        isinstance(rows, list)
-        and len(rows) == 4
-        and all(isinstance(row, list) and len(row) == 4 for row in rows)
-    ):
-        raise SensingError(f"{path}: 'T_world_camera' must be a 4x4 array of numbers (4 rows of 4)")
-    T = np.array(
-        [
-            [_number(path, f"T_world_camera[{i}][{j}]", v) for j, v in enumerate(row)]
-            for i, row in enumerate(rows)
-        ]
-    )
-    try:
-        check_transform("T_world_camera", T)
-        intrinsics = Intrinsics(values["fx"], values["fy"], values["cx"], values["cy"])
-    except SensingError as error:
-        raise SensingError(f"{path}: {error}") from None
-    return intrinsics, T, values["depth_scale"]
-
-
-def _number(path: str | Path, key: str, value: object) -> float:
-    number = finite_number(value)
-    if number is None:
-        raise SensingError(f"{path}: '{key}' must be a finite number, got {shown(value)}")
-    return number
-
-
-def _read_png(path: Path, *, max_elements: int) -> tuple[NDArray[Any], str]:
-    """The pixels of a PNG and its Pillow mode, its size checked before it is decoded."""
+def _read_png(
+    path: Path, *, max_elements: int, what: str = "depth image"
+) -> tuple[NDArray[Any], str]:
+    """The pixels of a PNG and its Pillow mode, its size checked before it is decoded; ``what``
+    names the image in messages."""
     from PIL import Image, UnidentifiedImageError
 
-    data = _check_png(path, max_elements=max_elements)
+    data = _check_png(path, max_elements=max_elements, what=what)
     try:
         with warnings.catch_warnings():
             # The size was checked above against the package's own limit.
@@ -117,14 +78,14 @@ _ADAM7 = (
 _PNG_CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
 
 
-def _check_png(path: Path, *, max_elements: int) -> bytes:
+def _check_png(path: Path, *, max_elements: int, what: str) -> bytes:
     """The bytes of a PNG file, refused when it declares more than ``max_elements`` pixels,
     before it is decoded, or when its image data holds fewer bytes than its header declares
     (a decoder would fill the missing rows with zeros, which are valid 'no return' depths)."""
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise SensingError(f"{path}: no such depth image") from None
+        raise SensingError(f"{path}: no such {what}") from None
     except OSError as error:
         raise SensingError(f"{path}: cannot be read ({error.strerror or error})") from None
     if not raw.startswith(b"\x89PNG\r\n\x1a\n"):
@@ -196,18 +157,58 @@ def _read_depth(path: Path, depth_scale: float, *, max_elements: int) -> tuple[F
     return depth, step
 
 
+def read_mask(
+    path: str | Path, shape: tuple[int, int], *, max_elements: int = MAX_ELEMENTS
+) -> BoolArray:
+    """(H, W) bool, True where the mask PNG ``path`` is non-zero in any channel; its size must
+    be ``shape`` (H, W), the depth image's."""
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise SensingError(f"{path}: a mask is accepted as a .png (non-zero = keep)")
+    raw, _ = _read_png(path, max_elements=max_elements, what="mask")
+    keep: BoolArray = raw != 0 if raw.ndim == 2 else np.any(raw != 0, axis=-1)
+    if keep.shape != shape:
+        raise SensingError(
+            f"{path}: the mask is {keep.shape[1]} x {keep.shape[0]} pixels, the depth image "
+            f"{shape[1]} x {shape[0]}; accepted: a mask of the depth image's size"
+        )
+    return keep
+
+
 def read_depth_image(
-    path: str | Path, camera: str | Path | None = None, *, max_elements: int = MAX_ELEMENTS
+    path: str | Path,
+    camera: str | Path | None = None,
+    *,
+    pose: str | Path | None = None,
+    mask: str | Path | None = None,
+    max_elements: int = MAX_ELEMENTS,
 ) -> ScanSet:
-    """A one-view pinhole :class:`ScanSet` from a depth image and its camera JSON (default: the
-    image's path with the suffix ``.json``); an image of more than ``max_elements`` pixels is
-    refused before it is decoded."""
+    """A one-view pinhole :class:`ScanSet` from a depth image and its camera file (default: the
+    image's path with the suffix ``.json``), posed by ``pose`` (a pose file, which overrides
+    the camera file's pose) and restricted to the non-zero pixels of ``mask`` (a PNG); an image
+    of more than ``max_elements`` pixels is refused before it is decoded."""
     path = Path(path)
     camera_path = Path(camera) if camera is not None else path.with_suffix(".json")
-    intrinsics, T, depth_scale = read_camera(camera_path)
-    depth, step = _read_depth(path, depth_scale, max_elements=max_elements)
+    cam = read_camera(camera_path)
+    T = read_pose(pose) if pose is not None else cam.T_world_sensor
+    depth, step = _read_depth(path, cam.depth_scale, max_elements=max_elements)
+    h, w = depth.shape
+    if cam.size is not None and cam.size != (w, h):
+        raise SensingError(
+            f"{camera_path}: the camera's image is {cam.size[0]} x {cam.size[1]} pixels (width "
+            f"x height), the depth image {path} {w} x {h}; accepted: the same size"
+        )
+    if mask is not None:
+        depth[~read_mask(mask, (h, w), max_elements=max_elements)] = np.nan
+        if not np.isfinite(depth).any():
+            raise SensingError(f"{mask}: the mask keeps no valid pixel of {path}")
     try:
-        view = RangeScan(depth=depth, T_world_sensor=T, intrinsics=intrinsics, depth_step=step)
+        view = RangeScan(
+            depth=depth,
+            T_world_sensor=np.eye(4) if T is None else T,
+            intrinsics=cam.intrinsics,
+            depth_step=step,
+        )
     except SensingError as error:
         raise SensingError(f"{camera_path}: {error}") from None
     return ScanSet((view,), source=f"depth image {path.name}")

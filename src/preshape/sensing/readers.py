@@ -1,10 +1,12 @@
 """Reading any input of the sensing stage by its file extension.
 
 ``read_input(path, **options)`` returns a :class:`ScanSet` for scan files (``.npz``), depth
-images (``.png``, ``.npy`` with a camera JSON) and meshes (scanned by the simulated striper with
-its defaults unless options say otherwise), and a :class:`PointCloud` for point clouds
-(``.pcd``, and ``.ply`` without faces; a ``.ply`` with faces is a mesh). ``read_cloud`` fuses
-scan sets, giving the points with normals that segmentation takes for any input.
+images (``.png``, ``.npy`` with a camera file), scenes (a scene ``.json``, a ``.conf``),
+range-grid PLYs (:mod:`preshape.sensing.rangegrid`) and meshes (scanned by the simulated
+striper with its defaults unless options say otherwise), and a :class:`PointCloud` for point
+clouds (``.pcd``, and ``.ply`` without faces or range grid; a ``.ply`` with faces is a mesh).
+``read_cloud`` fuses scan sets, giving the points with normals that segmentation takes for any
+input.
 """
 
 from __future__ import annotations
@@ -20,11 +22,20 @@ from numpy.typing import ArrayLike
 
 from preshape.errors import SensingError
 from preshape.files import MAX_ELEMENTS, check_count
-from preshape.sensing.cloudfile import ply_has_faces, read_pcd, read_ply
+from preshape.sensing.camera import read_pose
+from preshape.sensing.cloudfile import (
+    check_vertices,
+    ply_has_faces,
+    ply_header,
+    read_pcd,
+    read_ply,
+)
 from preshape.sensing.depthimage import read_depth_image
 from preshape.sensing.fusion import fuse
-from preshape.sensing.scan import PointCloud, ScanSet, check_coordinates
+from preshape.sensing.rangegrid import has_range_grid, read_range_grid
+from preshape.sensing.scan import PointCloud, ScanSet
 from preshape.sensing.scanfile import read_scanset
+from preshape.sensing.scene import read_conf, read_scene, upright
 from preshape.sensing.striper import scan_mesh
 
 #: Mesh formats handed to trimesh.
@@ -60,12 +71,7 @@ def load_mesh(path: str | Path, *, max_elements: int = MAX_ELEMENTS) -> trimesh.
         )
     for name, count in (("vertices", len(vertices)), ("faces", len(faces))):
         check_count(count, what=name, path=path, error=SensingError, max_elements=max_elements)
-    if not np.all(np.isfinite(vertices)):
-        raise SensingError(f"{path}: a vertex is not finite (NaN or infinite coordinates)")
-    try:
-        check_coordinates("vertices", vertices)
-    except SensingError as error:
-        raise SensingError(f"{path}: {error}") from None
+    check_vertices(path, vertices)
     if faces.min() < 0 or faces.max() >= len(vertices):
         raise SensingError(
             f"{path}: a face names vertex {int(faces.min() if faces.min() < 0 else faces.max())}"
@@ -91,10 +97,26 @@ def _read_ply(
     max_elements: int = MAX_ELEMENTS,
     k: int = 16,
     viewpoint: ArrayLike | None = None,
+    pose: str | Path | None = None,
+    up: ArrayLike | None = None,
     **options: Any,
 ) -> ScanSet | PointCloud:
+    grid = has_range_grid(ply_header(path, max_elements=max_elements))
+    if (pose is not None or up is not None) and not grid:
+        raise SensingError(f"{path}: pose and up are for a PLY with a range_grid")
     if ply_has_faces(path, max_elements=max_elements):
         return _read_mesh(path, max_elements=max_elements, **options)
+    if grid:
+        given = sorted({*options, *(["viewpoint"] if viewpoint is not None else [])})
+        if given:
+            raise SensingError(
+                f"{path}: a range-grid PLY takes no option {', '.join(given)}; accepted: pose, "
+                "up, max_elements"
+            )
+        T = None if pose is None else read_pose(pose)
+        view = read_range_grid(path, T_world_file=T, max_elements=max_elements)
+        scans = ScanSet((view,), source=f"range grid {path.name}")
+        return scans if up is None else upright(scans, up)
     if options:
         raise SensingError(
             f"{path}: a point cloud takes no option {', '.join(sorted(options))}; "
@@ -109,6 +131,8 @@ def _read_npz(path: Path, *, max_elements: int = MAX_ELEMENTS) -> ScanSet:
 
 READERS: dict[str, Callable[..., ScanSet | PointCloud]] = {
     ".npz": _read_npz,
+    ".json": read_scene,
+    ".conf": read_conf,
     ".png": read_depth_image,
     ".npy": read_depth_image,
     ".pcd": read_pcd,
@@ -120,10 +144,11 @@ READERS: dict[str, Callable[..., ScanSet | PointCloud]] = {
 def read_input(path: str | Path, **options: Any) -> ScanSet | PointCloud:
     """Read ``path`` with the reader registered for its extension (see :data:`READERS`).
 
-    Options go to that reader: ``camera=`` for a depth image, ``k=``/``viewpoint=`` for a point
-    cloud, :func:`~preshape.sensing.striper.scan_mesh` options for a mesh, and to every reader
-    ``max_elements=`` (default :data:`~preshape.files.MAX_ELEMENTS`): the most pixels, points,
-    vertices or faces a file may declare, checked before its data is read.
+    Options go to that reader: ``camera=``, ``pose=`` and ``mask=`` for a depth image,
+    ``pose=`` and ``up=`` for a range-grid PLY, ``up=`` for a scene, ``k=``/``viewpoint=`` for
+    a point cloud, :func:`~preshape.sensing.striper.scan_mesh` options for a mesh, and to
+    every reader ``max_elements=`` (default :data:`~preshape.files.MAX_ELEMENTS`): the most
+    pixels, points, vertices or faces a file may declare, checked before its data is read.
     """
     path = Path(path)
     reader = READERS.get(path.suffix.lower())

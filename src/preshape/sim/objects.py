@@ -25,7 +25,7 @@ from scipy.spatial import QhullError
 
 from preshape.arrays import FloatArray
 from preshape.errors import SensingError, SimError
-from preshape.files import finite_number, read_json, shown
+from preshape.files import finite_number, inside, read_json, shown
 from preshape.sensing.readers import load_mesh
 from preshape.sensing.scenes import scene_names, scene_object
 
@@ -149,6 +149,7 @@ class ManifestEntry:
     mass: float | None = None
 
 
+_OF = "the manifest"
 _SHAPE = '{"objects": [{"mesh": PATH, "collision": PATH, "mass_kg": KG}, ...]}'
 
 
@@ -181,7 +182,7 @@ def _entry(value: object, folder: Path, where: str, index: int) -> ManifestEntry
     if not (isinstance(value, dict) and "mesh" in value):
         raise SimError(f"{where} must be {_SHAPE}: objects[{index}] is {shown(value)}")
     place = f"{where}: objects[{index}]"
-    mesh = _inside(folder, value["mesh"], f"{place}.mesh")
+    mesh = inside(folder, value["mesh"], f"{place}.mesh", error=SimError, of=_OF)
     collision = value.get("collision")
     mass = value.get("mass_kg")
     kilograms = None if mass is None else _kilograms(mass)
@@ -196,27 +197,11 @@ def _entry(value: object, folder: Path, where: str, index: int) -> ManifestEntry
     return ManifestEntry(
         name=name,
         mesh=mesh,
-        collision=None if collision is None else _inside(folder, collision, f"{place}.collision"),
+        collision=None
+        if collision is None
+        else inside(folder, collision, f"{place}.collision", error=SimError, of=_OF),
         mass=kilograms,
     )
-
-
-def _inside(folder: Path, value: object, where: str) -> Path:
-    """``folder / value`` for a path ``value`` that stays inside ``folder``."""
-    if not isinstance(value, str) or not value.strip() or "\0" in value:
-        raise SimError(f"{where}: expected a path relative to the manifest, got {shown(value)}")
-    path = folder / value
-    try:
-        root = folder.resolve()
-        inside = path.resolve().is_relative_to(root)
-    except (OSError, RuntimeError) as error:  # RuntimeError: a loop of symbolic links
-        raise SimError(f"{where}: {shown(value)} cannot be followed ({error})") from None
-    if not inside:
-        raise SimError(
-            f"{where}: expected a path inside the manifest's folder {str(root)!r}, "
-            f"got {shown(value)}"
-        )
-    return path
 
 
 def _manifest_entry(path: Path) -> ManifestEntry | None:
