@@ -4,10 +4,12 @@ nothing else may escape."""
 
 from __future__ import annotations
 
+import json
 import random
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from preshape.errors import PreshapeError
@@ -77,4 +79,43 @@ def test_damaged_files_are_read_or_refused(
             pass
         except Exception as error:
             crashes.append(f"case {case}: {type(error).__name__}: {str(error)[:160]}")
+    assert not crashes, "\n".join(crashes)
+
+
+FIELD_GARBAGE: tuple[object, ...] = (
+    None, True, 0, -1, 10**400, 1e308, "", "a.ply", "../x", "\u0000", [], {}, [[]], [1, 2, 3],
+    [[1, 0, 0, 0]] * 4, {"a": 1}, "depth.npy", "cam.intr", "mask.png", "s.conf",
+)  # fmt: skip
+
+
+def test_every_field_of_a_scene_with_any_value_is_read_or_refused(
+    camera_files: dict[str, Path], grid_ply: Callable[..., Path]
+) -> None:
+    folder = camera_files["depth"].parent
+    grid_ply("a.ply")
+    (folder / "s.conf").write_text("bmesh a.ply 0 0 0 0 0 0 1\n")
+    scene = {
+        "views": [
+            {"file": "depth.npy", "camera": "cam.intr", "pose": "cam.tf", "mask": "mask.png"},
+            {"file": "a.ply", "T_world_sensor": np.eye(4).tolist()},
+            {"file": "s.conf"},
+        ],
+        "up": [0, 1, 0],
+    }  # fmt: skip
+    places = [("up",)] + [("views", i, key) for i, v in enumerate(scene["views"]) for key in v]
+    crashes = []
+    for place in places:
+        for value in FIELD_GARBAGE:
+            case = json.loads(json.dumps(scene))
+            target = case
+            for step in place[:-1]:
+                target = target[step]
+            target[place[-1]] = value
+            (folder / "scene.json").write_text(json.dumps(case))
+            try:
+                read_input(folder / "scene.json")
+            except PreshapeError:
+                pass
+            except Exception as error:
+                crashes.append(f"{place} = {value!r}: {type(error).__name__}: {error}"[:200])
     assert not crashes, "\n".join(crashes)

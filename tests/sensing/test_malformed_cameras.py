@@ -195,6 +195,8 @@ def test_bad_confs_are_refused(
         ({"views": [{"file": "a.ply", "colour": 1}]}, "views[0]: unknown key colour"),
         ({"views": [{"file": "../a.ply"}]}, "views[0].file: expected a path inside the scene"),
         ({"views": [{"file": 3}]}, "views[0].file: expected a path relative to the scene"),
+        ({"views": [{"file": None}]}, "views[0].file: expected a path relative to the scene"),
+        ({"views": [{"file": "depth.npy", "camera": None}]}, "a depth image needs 'camera'"),
         ({"views": [{"file": "depth.npy"}]}, "views[0]: a depth image needs 'camera'"),
         ({"views": [{"file": "a.ply", "mask": "mask.png"}]}, "'mask' is for a depth image"),
         ({"views": [{"file": "a.pcd"}]}, "views[0].file: a.pcd; accepted: a depth image"),

@@ -105,14 +105,13 @@ def _view(path: Path, entry: object, where: str, *, max_elements: int) -> list[R
         raise SensingError(f"{where}: give 'pose' or 'T_world_sensor', not both")
     folder = path.parent
 
-    def file(key: str) -> Path | None:
-        value = entry.get(key)
-        if value is None:
-            return None
-        return inside(folder, value, f"{where}.{key}", error=SensingError, of="the scene file")
+    def file(key: str) -> Path:
+        return inside(folder, entry[key], f"{where}.{key}", error=SensingError, of="the scene file")
 
-    name, pose_file = file("file"), file("pose")
-    assert name is not None  # "file" is there
+    def optional(key: str) -> Path | None:  # null is the same as absent
+        return None if entry.get(key) is None else file(key)
+
+    name, pose_file = file("file"), optional("pose")
     suffix = name.suffix.lower()
     if suffix not in (".png", ".npy", ".ply", ".npz", ".conf"):
         raise SensingError(
@@ -123,7 +122,7 @@ def _view(path: Path, entry: object, where: str, *, max_elements: int) -> list[R
         for key in ("camera", "mask"):
             if key in entry:
                 raise SensingError(f"{where}: '{key}' is for a depth image, not a {suffix} file")
-    elif "camera" not in entry:
+    elif entry.get("camera") is None:
         raise SensingError(f"{where}: a depth image needs 'camera', its camera file")
     T: FloatArray | None = None
     if "T_world_sensor" in entry:
@@ -133,7 +132,7 @@ def _view(path: Path, entry: object, where: str, *, max_elements: int) -> list[R
             T = read_pose(pose_file)
         if suffix in (".png", ".npy"):
             scans = read_depth_image(
-                name, file("camera"), mask=file("mask"), max_elements=max_elements
+                name, file("camera"), mask=optional("mask"), max_elements=max_elements
             )
             # A pose given here is the camera's and overrides the camera file's.
             return [_posed(v, T) if T is not None else v for v in scans.views]
