@@ -426,3 +426,14 @@ def test_quantities_that_cannot_be_negative_are_refused(
 def test_an_option_too_large_for_a_float_is_refused() -> None:
     with pytest.raises(PlanningError, match="option slab: expected a finite number"):
         PlanOptions(slab=10**400)
+
+
+def test_reading_options_are_for_files_only() -> None:
+    with pytest.raises(
+        PlanningError, match=r"camera: options for reading an input file, not 'cuboid'"
+    ):
+        plan("cuboid", task="lateral", read_options={"camera": "cam.intr"})
+    with pytest.raises(
+        PlanningError, match="mask, pose: options for reading an input file, not a ScanSet"
+    ):
+        prepare(scan_scene("cuboid"), read_options={"pose": "p.tf", "mask": "m.png"})

@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from preshape.cli.hand import add_hand_argument, add_wrist_error_argument
+from preshape.cli.segment import add_input_arguments, input_options
 from preshape.errors import PlanningError
 from preshape.hand import load_hand
 from preshape.planning import PLANNED_TASKS
@@ -41,12 +43,14 @@ def register(subparsers: Any) -> None:
         description=(
             "Plan grasps for TASK on INPUT: a built-in scene "
             f"({', '.join(scene_names())}), a mesh, a scan file (.npz), a depth image "
-            "(.png/.npy with its camera .json beside it) or a point cloud (.ply/.pcd). "
+            "(.png/.npy with --camera, or its camera .json beside it), a scene (.json with "
+            "'views', or a .conf), a range-grid PLY or a point cloud (.ply/.pcd). "
             "Prints the grasps best first and the failed sets with their reasons; writes "
             "plan.json and figures into --out."
         ),
     )
     parser.add_argument("input", metavar="INPUT", help="built-in scene name or input file")
+    add_input_arguments(parser)
     parser.add_argument(
         "--task", required=True, choices=[t.value for t in PLANNED_TASKS], help="the grasp's task"
     )
@@ -70,7 +74,13 @@ def run(args: argparse.Namespace) -> int:
     """Run ``preshape plan`` and return the exit code."""
     from preshape.planning import plan_to_dict
 
-    result = plan_input(args.input, task=args.task, hand=args.hand, wrist_error=args.wrist_error)
+    result = plan_input(
+        args.input,
+        task=args.task,
+        hand=args.hand,
+        wrist_error=args.wrist_error,
+        read_options=input_options(args),
+    )
     written = write_outputs(result, Path(args.out), title=args.input)
     if args.json:
         print(json.dumps(plan_to_dict(result), indent=2))
@@ -82,12 +92,26 @@ def run(args: argparse.Namespace) -> int:
 
 
 def plan_input(
-    text: str, *, task: str, hand: str, wrist_error: float, options: PlanOptions | None = None
+    text: str,
+    *,
+    task: str,
+    hand: str,
+    wrist_error: float,
+    options: PlanOptions | None = None,
+    read_options: Mapping[str, Any] | None = None,
 ) -> Plan:
-    """Plan ``task`` on INPUT ``text`` (scene name or file) with hand ``hand`` (name or file)."""
+    """Plan ``task`` on INPUT ``text`` (scene name or file, read with ``read_options``: the
+    camera, pose, mask and up the command line gave) with hand ``hand`` (name or file)."""
     from preshape.planning import plan
 
-    return plan(text, task=task, hand=load_hand(hand), wrist_error=wrist_error, options=options)
+    return plan(
+        text,
+        task=task,
+        hand=load_hand(hand),
+        wrist_error=wrist_error,
+        options=options,
+        read_options=read_options,
+    )
 
 
 def write_outputs(result: Plan, out: Path, *, title: str, figures: int = FIGURES) -> list[Path]:

@@ -5,7 +5,9 @@ segments and fuses once (a built-in scene, a file, a scan set, a point cloud).
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -46,7 +48,15 @@ def _above_table(cloud: PointCloud) -> PointCloud:
     )
 
 
-_KINDS = {".npz": "scan", ".png": "depth", ".npy": "depth", ".pcd": "cloud", ".ply": "cloud"}
+_KINDS = {
+    ".npz": "scan",
+    ".png": "depth",
+    ".npy": "depth",
+    ".pcd": "cloud",
+    ".ply": "cloud",
+    ".json": "scanset",
+    ".conf": "scanset",
+}
 
 
 def bad_source(source: object, *, more: str = "") -> PlanningError:
@@ -63,11 +73,13 @@ def prepare(
     *,
     options: PlanOptions | None = None,
     segment_options: SegmentOptions | None = None,
+    read_options: Mapping[str, Any] | None = None,
 ) -> Prepared:
     """Scan, segment and fuse ``source`` once, for :func:`plan` to plan for any task: a
     built-in scene name (:func:`scene_names`), a path (mesh, scan ``.npz``, depth image with
     its camera JSON, ``.ply``/``.pcd`` cloud; see ``preshape.sensing.readers``), a
-    :class:`ScanSet` or a :class:`PointCloud`.
+    :class:`ScanSet` or a :class:`PointCloud`. ``read_options`` go to the file's reader
+    (:func:`~preshape.sensing.readers.read_input`: ``camera``, ``pose``, ``mask``, ``up``).
 
     Scenes and meshes are scanned by the simulated striper's two default views; the views (or
     the cloud, resampled by segmentation onto one virtual view per view id) are segmented
@@ -79,6 +91,10 @@ def prepare(
     voxel = (options or PlanOptions()).voxel
     kind: str
     data: ScanSet | PointCloud
+    if read_options and (not isinstance(source, str | Path) or source in scene_names()):
+        what = repr(source) if isinstance(source, str) else f"a {type(source).__name__}"
+        names = ", ".join(sorted(read_options))
+        raise PlanningError(f"{names}: options for reading an input file, not {what}")
     if isinstance(source, ScanSet):
         data, kind = source, "scanset"
     elif isinstance(source, PointCloud):
@@ -92,7 +108,7 @@ def prepare(
                 f"input {str(source)!r}: no such file, and not a built-in scene "
                 f"({', '.join(scene_names())})"
             )
-        data = read_input(path)
+        data = read_input(path, **(read_options or {}))
         kind = _KINDS.get(path.suffix.lower(), "mesh")
         if isinstance(data, PointCloud):
             kind = "cloud"  # a PLY without faces

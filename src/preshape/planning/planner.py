@@ -14,9 +14,10 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -191,10 +192,12 @@ def plan(
     wrist_error: float | ArrayLike = 0.01,
     options: PlanOptions | None = None,
     segment_options: SegmentOptions | None = None,
+    read_options: Mapping[str, Any] | None = None,
 ) -> Plan:
-    """Plan grasps from ``source``: anything :func:`prepare` takes, an input it prepared
-    (planned as it is: ``segment_options`` do not apply, and ``options.voxel`` must be the
-    one it was prepared with), or a list of features.
+    """Plan grasps from ``source``: anything :func:`prepare` takes (with its
+    ``segment_options`` and ``read_options``), an input it prepared (planned as it is: those
+    options do not apply, and ``options.voxel`` must be the one it was prepared with), or a
+    list of features.
 
     The graspable features are planned with :func:`plan_features`, the rest of the points
     above the table serving as obstacles. Timings are recorded per stage (those of a prepared
@@ -211,7 +214,10 @@ def plan(
             )
         ready, before = source, source.seconds
     elif isinstance(source, str | Path | ScanSet | PointCloud):
-        ready, before = prepare(source, options=options, segment_options=segment_options), 0.0
+        ready = prepare(
+            source, options=options, segment_options=segment_options, read_options=read_options
+        )
+        before = 0.0
     elif isinstance(source, list | tuple):
         return plan_features(
             source, hand=hand, task=preshape, wrist_error=wrist_error, options=options
