@@ -10,7 +10,7 @@ to them (:mod:`preshape.sensing.table`), and:
    the regions the objects part the table into) — and a band :data:`BEYOND` (20 mm) beyond
    it, where an object may overhang what is seen of the table;
 3. splits them into connected components at ``gap`` (5 mm; or 1.5 times the points'
-   :func:`spacing` where they are sparser): voxels of two thirds of the gap,
+   spacing where they are sparser): voxels of two thirds of the gap,
    joined where their centroids lie ``gap`` apart or nearer (a KD-tree radius graph and
    ``scipy.sparse.csgraph.connected_components``), so points join when about ``gap`` apart
    or nearer, to within a voxel;
@@ -145,19 +145,19 @@ def _in_plane(plane: PlaneFit) -> FloatArray:
     return np.column_stack([u, np.cross(n, u)])
 
 
-def spacing(points: FloatArray, *, grid: tuple[int, int] | None = None) -> float:
-    """The points' spacing (m): the median distance of a point (N, 3) to its nearest
-    neighbour; for a grid's pixels (``points`` (H * W, 3), NaN: no return), to the pixel on
-    its right, where both have a return."""
+def _spacing(points: FloatArray, which: IntArray, grid: tuple[int, int] | None) -> float:
+    """The spacing (m) of the points ``which`` (K,) of ``points`` (N, 3): the median distance
+    to the nearest other; for a grid's pixels, to the pixel on the right, where it has a
+    return."""
     if grid is not None:
-        pairs = points.reshape(*grid, 3)
-        steps = np.linalg.norm(pairs[:, 1:] - pairs[:, :-1], axis=-1).ravel()
+        inner = which[which % grid[1] < grid[1] - 1]
+        step = points[inner + 1] - points[inner]
+        steps = np.sqrt(np.einsum("ij,ij->i", step, step))
         steps = steps[np.isfinite(steps)]
-    elif len(points) > 1:
-        sample = points[
-            np.linspace(0, len(points) - 1, min(len(points), _SPACING_SAMPLE)).astype(np.int64)
-        ]
-        steps = cKDTree(points).query(sample, k=2)[0][:, 1]
+    elif len(which) > 1:
+        chosen = points[which]
+        picks = np.linspace(0, len(which) - 1, min(len(which), _SPACING_SAMPLE))
+        steps = cKDTree(chosen).query(chosen[picks.astype(np.int64)], k=2)[0][:, 1]
     else:
         steps = np.zeros(0)
     return float(np.median(steps)) if len(steps) else 0.0
@@ -172,10 +172,10 @@ def _cell(step: float) -> float:
 def footprint_area(points: FloatArray, plane: PlaneFit) -> float:
     """The area (m^2) of the footprint of ``points`` (N, 3) on ``plane``: the squares of the
     plane that hold a point, counted; their side is :data:`CELL`, or :data:`SPARSE` times
-    the points' :func:`spacing` where that is more."""
+    the points' spacing (the median distance to the nearest other) where that is more."""
     if not len(points):
         return 0.0
-    cell = _cell(spacing(points))
+    cell = _cell(_spacing(points, np.arange(len(points)), None))
     flat = points @ _in_plane(plane)
     return float(_footprints(flat, np.zeros(len(points), np.int64), 1, cell)[0])
 
@@ -259,8 +259,9 @@ def _steep(
     down = np.minimum(rows + 1, h - 1) * w + cols
     upper = np.maximum(rows - 1, 0) * w + cols
     normal = np.cross(points[right] - points[left], points[down] - points[upper])
+    length = np.sqrt(np.einsum("ij,ij->i", normal, normal))
     with np.errstate(invalid="ignore"):
-        level = np.abs(normal @ up) > np.cos(VEIL_SLOPE) * np.linalg.norm(normal, axis=1)
+        level = np.abs(normal @ up) > np.cos(VEIL_SLOPE) * length
     out: BoolArray = ~level
     return out
 
@@ -411,7 +412,10 @@ def isolate_objects(
     near = above[within]
     objects: list[IsolatedObject] = []
     if len(near):
-        step = spacing(flat if grid is not None else flat[near], grid=grid)
+        sampled = near
+        if grid is not None:  # a grid's spacing is its pixels' on the table: every 4th row
+            sampled = (np.arange(0, grid[0], 4)[:, None] * grid[1] + np.arange(grid[1])).ravel()
+        step = _spacing(flat, sampled, grid)
         labels = _components(flat[near], max(gap, SPARSE * step))
         owner = _owners(
             labels, near, flat, heights, beyond[within] > 0, plane, grid, min_area, _cell(step)
@@ -422,10 +426,12 @@ def isolate_objects(
         members = mine[np.argsort(owner[mine], kind="stable")]  # each in input order
         _, starts = np.unique(owner[members], return_index=True)
         groups = np.split(near[members], starts[1:])
-        laid = [flat[group] @ _in_plane(plane) for group in groups]
-        areas = [float(_footprints(f, np.zeros(len(f), np.int64), 1, _cell(step))[0]) for f in laid]
+        # The objects' footprints, with the strips that joined them, numbered 0 .. n - 1.
+        number = np.repeat(np.arange(len(groups)), [len(g) for g in groups])
+        laid = flat[near[members]] @ _in_plane(plane)
+        areas = _footprints(laid, number, len(groups), _cell(step))
         objects = [
-            _object(groups[k], flat, plane, areas[k], grid)
-            for k in np.argsort(-np.array(areas), kind="stable")
+            _object(groups[k], flat, plane, float(areas[k]), grid)
+            for k in np.argsort(-areas, kind="stable")
         ]
     return Isolation(objects=tuple(objects), above=read_only(above), margin=margin)

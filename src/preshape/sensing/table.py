@@ -4,9 +4,10 @@
 point triples drawn near each other in a subsample (so that all three lie on one surface
 even where the table is a fifth of the view), scored on that subsample by the points within
 ``threshold`` of the plane less a quarter of those more than ``below`` under it (a support
-has the scene on its upper side; a box's top or a tilted guess has much of it underneath),
-then refined by least squares over the inliers of the whole cloud until they no longer
-change. :func:`level` turns that plane into the world frame of ``docs/design.md`` — z the
+has the scene on its upper side; a box's top or a tilted guess has much of it underneath);
+the best few are refined by least squares over their inliers in a larger subsample until
+these no longer change and compared again, and the winner is refitted to its inliers among
+every point. :func:`level` turns that plane into the world frame of ``docs/design.md`` — z the
 table's normal, the table z = 0 — correcting a given camera pose or building one, and
 reports the correction and the :class:`TableWarning` s a user should see.
 """
@@ -101,6 +102,7 @@ def _valid_points(points: ArrayLike) -> FloatArray:
 
 
 def _unit(vector: ArrayLike, name: str) -> FloatArray:
+    """``vector`` (3,) made unit, refused (naming it ``name``) unless finite and not zero."""
     v = np.asarray(vector, dtype=np.float64)
     norm = float(np.linalg.norm(v)) if v.shape == (3,) else 0.0
     if not (math.isfinite(norm) and norm > 0):
