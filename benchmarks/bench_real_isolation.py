@@ -122,6 +122,8 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5, help="timed runs per image")
     parser.add_argument("--gap", type=float, default=GAP, help="the objects' gap (m)")
     args = parser.parse_args()
+    if args.repeat < 1:
+        parser.error("--repeat must be at least 1")
     data = args.data or default_data()
     if data is None or not (data / "clutter").is_dir():
         print("real depth images: skipped (no shared/real/gqcnn/clutter; pass --data DIR)")

@@ -184,6 +184,32 @@ def test_a_clouds_objects_are_parts_of_the_grids(
         assert len(np.concatenate(mine)) >= 0.85 * len(g.indices)
 
 
+@settings(max_examples=8, deadline=None)
+@given(
+    axis=st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda a: np.linalg.norm(a) > 0.1),
+    angle=st.floats(-np.pi, np.pi),
+    shift=st.tuples(*[st.floats(-2, 2)] * 3),
+)
+def test_a_grids_objects_do_not_depend_on_its_frame(
+    apart: Any, axis: tuple[float, float, float], angle: float, shift: tuple[float, float, float]
+) -> None:
+    k = np.asarray(axis) / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    motion = np.eye(4)
+    motion[:3, :3] = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+    motion[:3, 3] = shift
+    world = apart.world()
+    reference = isolate_objects(world, TABLE)
+    moved = isolate_objects(world @ motion[:3, :3].T + motion[:3, 3], TABLE.transformed(motion))
+    # The same points; only the order by area may differ, the areas counted in squares of
+    # the table's own axes, which move with the frame.
+    same = {tuple(o.indices): o for o in moved.objects}
+    assert set(same) == {tuple(r.indices) for r in reference.objects}
+    for r in reference.objects:
+        assert same[tuple(r.indices)].height == pytest.approx(r.height, abs=1e-9)
+        assert same[tuple(r.indices)].area == pytest.approx(r.area, rel=0.1)
+
+
 @settings(max_examples=5, deadline=None)
 @given(order=st.integers(0, 2**32 - 1))
 def test_a_clouds_objects_do_not_depend_on_its_order(apart: Any, order: int) -> None:

@@ -10,10 +10,12 @@ to them (:mod:`preshape.sensing.table`), and:
    the regions the objects part the table into) — and a band :data:`BEYOND` (20 mm) beyond
    it, where an object may overhang what is seen of the table;
 3. splits them into connected components at ``gap`` (5 mm; or 1.5 times the points'
-   spacing where they are sparser): voxels of two thirds of the gap,
-   joined where their centroids lie ``gap`` apart or nearer (a KD-tree radius graph and
-   ``scipy.sparse.csgraph.connected_components``), so points join when about ``gap`` apart
-   or nearer, to within a voxel;
+   spacing where they are sparser): in a grid, pixels up to two apart in the image
+   (bridging a missing one) are joined where their points lie ``gap`` apart or nearer, so
+   the objects do not depend on the frame; in a cloud, voxels of two thirds of the gap are
+   joined where their centroids lie ``gap`` apart or nearer (a KD-tree radius graph), so
+   points join when about ``gap`` apart, to within a voxel
+   (``scipy.sparse.csgraph.connected_components`` for both);
 4. drops the components that are not objects: those with a point beyond the table's extent
    lower than :data:`LOW_BEYOND` (10 mm; the foot of a bin's wall, a table's raised rim: the
    ground continuing) or with most of their points beyond it; those with a footprint under
@@ -35,6 +37,7 @@ Every point above the table that is not an object's (walls, grippers, specks) st
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,7 +72,8 @@ CELL = 0.002
 SPARSE = 1.5
 
 _HULL_SAMPLE = 20000  # table inliers whose hull is the table's extent
-_VOXEL = 1.0 / 1.5  # the side of the voxels that find components, in gaps
+_VOXEL = 1.0 / 1.5  # the side of the voxels that find a cloud's components, in gaps
+_REACH = 2  # pixels apart in the image that a grid's components may join across
 _SPACING_SAMPLE = 2000  # points of a cloud whose nearest neighbours give its spacing
 _TABLE_REGION = 0.01  # least share of a grid's table inliers in a region of the table
 
@@ -246,6 +250,43 @@ def _components(points: FloatArray, gap: float) -> IntArray:
     return out
 
 
+def _grid_components(
+    pixels: IntArray, points: FloatArray, grid: tuple[int, int], gap: float, step: float
+) -> IntArray:
+    """(K,) int labels of the connected components of a grid's ``pixels`` (K,) (of ``points``
+    (H * W, 3)): pixels up to :data:`_REACH` apart in the image (or ``gap / step``, fewer),
+    joined where their points are ``gap`` (m) apart or nearer, ``step`` (m) being the
+    pixels' spacing; so a gap of missing returns narrower than the reach is bridged."""
+    reach = _REACH if step <= 0 else int(min(_REACH, max(1, math.ceil(gap / step))))
+    index = np.full(grid[0] * grid[1], -1, dtype=np.int64)
+    index[pixels] = np.arange(len(pixels))
+    # Only the box of rows and columns that hold the pixels, in single precision (a
+    # millimetre's gap needs no more): a third of the work of the whole grid in double.
+    rows, cols = np.divmod(pixels, grid[1])
+    box = np.s_[rows.min() : rows.max() + 1, cols.min() : cols.max() + 1]
+    index_grid = index.reshape(grid)[box]
+    point_grid = points.reshape(*grid, 3)[box].astype(np.float32)
+    h, w = index_grid.shape
+    starts, ends = [], []
+    # Half the window's offsets, so that each pair of pixels is met once.
+    offsets = [(0, dc) for dc in range(1, reach + 1)]
+    offsets += [(dr, dc) for dr in range(1, reach + 1) for dc in range(-reach, reach + 1)]
+    for dr, dc in offsets:
+        left, right = max(0, -dc), w - max(0, dc)  # the columns whose neighbour is in the grid
+        a, b = index_grid[: h - dr, left:right], index_grid[dr:, left + dc : right + dc]
+        d = point_grid[: h - dr, left:right] - point_grid[dr:, left + dc : right + dc]
+        with np.errstate(invalid="ignore"):
+            close = (a >= 0) & (b >= 0) & (np.einsum("ijk,ijk->ij", d, d) <= gap * gap)
+        starts.append(a[close])
+        ends.append(b[close])
+    start, end = np.concatenate(starts), np.concatenate(ends)
+    n = len(pixels)
+    graph = coo_matrix((np.ones(len(start)), (start, end)), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    out: IntArray = labels.astype(np.int64)
+    return out
+
+
 def _steep(
     pixels: IntArray, points: FloatArray, grid: tuple[int, int], up: FloatArray
 ) -> BoolArray:
@@ -416,7 +457,11 @@ def isolate_objects(
         if grid is not None:  # a grid's spacing is its pixels' on the table: every 4th row
             sampled = (np.arange(0, grid[0], 4)[:, None] * grid[1] + np.arange(grid[1])).ravel()
         step = _spacing(flat, sampled, grid)
-        labels = _components(flat[near], max(gap, SPARSE * step))
+        joined = max(gap, SPARSE * step)
+        if grid is None:
+            labels = _components(flat[near], joined)
+        else:
+            labels = _grid_components(near, flat, grid, joined, step)
         owner = _owners(
             labels, near, flat, heights, beyond[within] > 0, plane, grid, min_area, _cell(step)
         )
