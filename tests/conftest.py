@@ -105,6 +105,7 @@ def grasp_entry(
         "task_deviation": deviation,
         "trajectories": {trajectory: "chosen: actual closure 5.0 mm"},
         "score": 1.0,
+        "object": None,
     }
 
 
@@ -145,6 +146,7 @@ def plan_data(
             "n_views": 1,
             "n_points": 100,
             "views": [],
+            "tabletop": None,
         },
         "hand": hand_to_dict(load_hand("paper")),
         "task": task,
@@ -152,7 +154,8 @@ def plan_data(
         "features": features,
         "timings": timings or {},
         "grasps": grasps,
-        "failures": failures or [],
+        "failures": [{"object": None, **f} for f in failures or []],
+        "objects": [],
     }
 
 

@@ -194,7 +194,8 @@ def test_depth_image_with_its_camera_json(
     assert data["input"]["n_views"] == 1
     (view,) = data["input"]["views"]
     assert view["intrinsics"] == [f, f, cols / 2, rows / 2]
-    assert view["T_world_sensor"] == T
+    # The table is already z = 0 in the camera's pose: setting the frame on it moves nothing.
+    np.testing.assert_allclose(view["T_world_sensor"], T, atol=1e-6)
     assert view["shape"] == [rows, cols]
     planned = read_plan(out / "plan.json")
     for grasp in planned.grasps:

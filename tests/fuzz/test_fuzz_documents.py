@@ -406,7 +406,9 @@ def cuboid_plan() -> dict[str, Any]:
     """The plan file content of the built-in cuboid scene, LATERAL, read back from JSON, with
     a failed set."""
     data: dict[str, Any] = json.loads(json.dumps(plan_to_dict(plan("cuboid", task="lateral"))))
-    data["failures"] = [{"thumb": 0, "finger1": 1, "finger2": 1, "reason": "for the fuzz"}]
+    data["failures"] = [
+        {"thumb": 0, "finger1": 1, "finger2": 1, "reason": "for the fuzz", "object": None}
+    ]
     return validate_plan(data)
 
 

@@ -25,7 +25,7 @@ from preshape.planning import PLANNED_TASKS
 from preshape.viz.plan import format_deviation, format_friction
 
 if TYPE_CHECKING:
-    from preshape.planning import Failure, Plan, PlanOptions
+    from preshape.planning import Failure, Grasp, Plan, PlanOptions
 
 #: Default output folder of ``preshape plan``.
 DEFAULT_OUT = "plan-out"
@@ -148,11 +148,20 @@ def make_folder(out: Path) -> None:
 
 def plan_table(result: Plan) -> str:
     """The grasps of a plan as a table in mm, then the failures' reasons, why no grasping set
-    formed (when none did) and the time each stage took."""
+    formed (when none did) and the time each stage took. A tabletop scene's plan says first
+    how its frame was set on the table, and what of each object."""
     grasps, failures = result.grasps, result.failures
     lines = [
         f"{result.task.value.upper()} task: {len(grasps)} grasp(s), {len(failures)} failed set(s)"
     ]
+    tabletop = result.input.tabletop
+    if tabletop is not None:
+        lines += [f"  warning: {warning}" for warning in tabletop.warnings]
+    for obj in result.objects:
+        size = " x ".join(f"{v * 1e3:.0f}" for v in (obj.length, obj.width, obj.height))
+        taken = sum(g.object == obj.id for g in grasps)
+        note = f": {obj.note}" if obj.note else ""
+        lines.append(f"  object {obj.id} ({size} mm): {taken} grasp(s){note}")
     if grasps:
         lines.append(
             f"  {'#':>2}  {'strategy':<22s} {'thumb':>5s} {'finger1':>7s} {'finger2':>7s}"
@@ -163,7 +172,7 @@ def plan_table(result: Plan) -> str:
         on = grasp.digit_features
         closure = grasp.closure
         lines.append(
-            f"  {rank:>2}  {grasp.strategy.name:<22s} {on['thumb']:>5d} {on['finger1']:>7d} "
+            f"  {rank:>2}  {_name(grasp):<22s} {on['thumb']:>5d} {on['finger1']:>7d} "
             f"{on['finger2']:>7d}  {1e3 * closure.projected_total:>9.1f} "
             f"{1e3 * closure.actual_total:>7.1f}  {format_friction(grasp):>5s}  "
             f"{format_deviation(grasp):>11s}"
@@ -184,6 +193,14 @@ def plan_table(result: Plan) -> str:
 
 
 def failure_label(failure: Failure) -> str:
-    """A failed set of a plan as ``set thumb 0, fingers 1 + 2``."""
+    """A failed set of a plan as ``set thumb 0, fingers 1 + 2`` (``object 1 set …`` on an
+    object of a tabletop scene)."""
     thumb, finger1, finger2 = failure.grasping_set.ids
-    return f"set thumb {thumb}, fingers {finger1} + {finger2}"
+    on = "" if failure.object is None else f"object {failure.object} "
+    return f"{on}set thumb {thumb}, fingers {finger1} + {finger2}"
+
+
+def _name(grasp: Grasp) -> str:
+    """A grasp's strategy, after the object it takes on a tabletop scene: ``1:Lateral-Distal``."""
+    name = grasp.strategy.name
+    return name if grasp.object is None else f"{grasp.object}:{name}"

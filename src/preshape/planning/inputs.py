@@ -15,6 +15,7 @@ from preshape.errors import PlanningError
 from preshape.hand import Hand, Preshape, load_hand
 from preshape.planning.options import PlanOptions
 from preshape.planning.result import PlanInput, Prepared, ViewRecord
+from preshape.planning.tabletop import is_tabletop, set_on_table, tabletop_objects
 from preshape.segmentation import SegmentOptions, segment
 from preshape.sensing.fusion import TABLE_HEIGHT, fuse
 from preshape.sensing.readers import read_input
@@ -88,7 +89,6 @@ def prepare(
     :class:`PlanningError`.
     """
     start = time.perf_counter()
-    voxel = (options or PlanOptions()).voxel
     kind: str
     data: ScanSet | PointCloud
     if read_options and (not isinstance(source, str | Path) or source in scene_names()):
@@ -114,8 +114,16 @@ def prepare(
             kind = "cloud"  # a PLY without faces
     else:
         raise bad_source(source)
+    on_table = None
+    opts = options or PlanOptions()
+    tabletop = opts.tabletop if opts.tabletop is not None else is_tabletop(data)
+    if isinstance(data, ScanSet) and tabletop:
+        on_table = set_on_table(data)
+        data = on_table.scans
     sensed = time.perf_counter()
-    segmentation = segment(data, options=segment_options)
+    segmentation = segment(
+        data if on_table is None else on_table.objects_only(), options=segment_options
+    )
     segmented = time.perf_counter()
     if isinstance(data, PointCloud):
         name = label = str(source) if isinstance(source, str | Path) else "point cloud"
@@ -126,12 +134,22 @@ def prepare(
         name, label = data.source or str(source), data.source or kind
         pose, n_views = data.T_world_object, len(data.views)
         # The collision checks keep one point per voxel: fuse (and fit normals to) only those.
-        cloud = fuse(data, min_height=TABLE_HEIGHT, voxel=voxel)
+        cloud = fuse(data, min_height=TABLE_HEIGHT, voxel=opts.voxel)
         n_points = sum(
             int(np.count_nonzero(view.points_world()[..., 2] > TABLE_HEIGHT)) for view in data.views
         )
+    if on_table is not None and not on_table.isolation.objects:
+        raise PlanningError(
+            f"input {label!r}: no object stands on the table (none at least "
+            f"{on_table.isolation.margin * 1e3:.0f} mm above it and over it)"
+        )
     if not segmentation.features:
         raise PlanningError(f"input {label!r}: segmentation found no graspable feature")
+    objects, owner = (
+        ((), None)
+        if on_table is None
+        else tabletop_objects(on_table, segmentation.features, cloud.points)
+    )
     return Prepared(
         features=tuple(segmentation.features),
         obstacles=cloud.points,
@@ -143,10 +161,13 @@ def prepare(
             n_views=n_views,
             n_points=n_points,
             views=() if isinstance(data, PointCloud) else tuple(map(ViewRecord.of, data.views)),
+            tabletop=None if on_table is None else on_table.tabletop,
         ),
         sensing=sensed - start,
         segmentation=segmented - sensed,
         seconds=time.perf_counter() - start,
-        voxel=voxel,
+        voxel=opts.voxel,
         scans=data if isinstance(data, ScanSet) else None,
+        objects=objects,
+        obstacle_owner=owner,
     )

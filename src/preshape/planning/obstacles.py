@@ -33,13 +33,37 @@ class Obstacles:
 
     ``points`` : (N, 3) float, metres, world; ``normals`` : (N, 3) unit outward normals;
     ``feature`` : (N,) int, the feature id of each point or ``NO_FEATURE``; ``ground_z`` the
-    height (m) of the ground plane.
+    height (m) of the ground plane; the last ``others`` points are other things' (a
+    neighbouring object, a wall: :meth:`with_others`), the rest the object's own.
     """
 
     points: FloatArray
     normals: FloatArray
     feature: IntArray
     ground_z: float = 0.0
+    others: int = 0
+
+    @property
+    def own(self) -> FloatArray:
+        """(N - others, 3) m, the object's own points."""
+        own: FloatArray = self.points[: len(self.points) - self.others]
+        return own
+
+    def with_others(self, points: ArrayLike, *, voxel: float) -> Obstacles:
+        """These obstacles and ``points`` (M, 3) m of other things (a neighbouring object, a
+        wall), thinned to one per cube of edge ``voxel`` (m), on no feature and without
+        normals: the collision checks avoid them; they are not the object's."""
+        other = np.asarray(points, dtype=float).reshape(-1, 3)
+        if not len(other):
+            return self
+        other = other[first_per_cube(other, voxel)]
+        return Obstacles(
+            points=np.concatenate([self.points, other]),
+            normals=np.concatenate([self.normals, np.zeros_like(other)]),
+            feature=np.concatenate([self.feature, np.full(len(other), NO_FEATURE)]),
+            ground_z=self.ground_z,
+            others=self.others + len(other),
+        )
 
     @cached_property
     def tree(self) -> cKDTree:

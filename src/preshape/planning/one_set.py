@@ -167,7 +167,7 @@ def _grasp(
         quality=quality,
         task_deviation=deviation,
         trajectories=notes,
-        score=score(deviation, quality.min_friction, points, context.obstacles.points, options),
+        score=score(deviation, quality.min_friction, points, context.obstacles.own, options),
     )
 
 

@@ -68,6 +68,9 @@ class PlanOptions:
             far from the centre of mass turns the object out of the digits as it rises.
         trajectory: ``"proximal"`` or ``"distal"`` to try only that digit trajectory (an
             ablation of the choice between them); None tries both.
+        tabletop: whether to set a scan set's world frame on the table its first view sees
+            and plan each object isolated on it (:mod:`preshape.planning.tabletop`); None
+            does so for real cameras' views (pinhole), not for the simulated striper's.
     """
 
     opposition_angle: float = math.radians(60.0)
@@ -97,6 +100,7 @@ class PlanOptions:
     deviation_scale: float = 0.5
     centre_scale: float = 0.15
     trajectory: str | None = None
+    tabletop: bool | None = None
 
     def __post_init__(self) -> None:
         if self.trajectory not in (None, "proximal", "distal"):
@@ -107,7 +111,7 @@ class PlanOptions:
             value = getattr(self, f.name)
             if value is None or f.name == "trajectory":
                 continue
-            if f.name == "require_force_closure":
+            if f.name in ("require_force_closure", "tabletop"):
                 if not isinstance(value, bool):
                     raise PlanningError(f"option {f.name}: expected True or False, got {value!r}")
                 continue

@@ -3,23 +3,27 @@
 Top level: ``schema``; ``input`` (``kind``, ``source``, ``T_world_object`` 4x4 or null,
 ``n_views``, ``n_points``, ``views``: per range view its ``T_world_sensor`` 4x4 as used,
 ``shape`` [H, W], and pinhole ``intrinsics`` [fx, fy, cx, cy] or, for an orthographic grid,
-``pixel_size`` m and ``origin`` [x, y] m, the others null); ``hand`` (every field of the
-hand description, as ``preshape.hand.hand_to_dict`` gives it); ``task``; ``wrist_error`` [x,
-y, z] m; ``features`` (``id``, ``kind``, ``params``, ``area`` m², ``centroid`` m, ``normal``
+``pixel_size`` m and ``origin`` [x, y] m, the others null; ``tabletop``: for a scene set on
+its table, the ``tilt`` rad and ``shift`` m a given pose was corrected by, null when the
+frame was built, and ``warnings``, else null); ``hand`` (every field of the hand
+description, as ``preshape.hand.hand_to_dict`` gives it); ``task``; ``wrist_error`` [x, y,
+z] m; ``features`` (``id``, ``kind``, ``params``, ``area`` m², ``centroid`` m, ``normal``
 the mean outward unit normal); ``timings`` (seconds per stage); ``grasps``, best first;
-``failures`` (``thumb``, ``finger1``, ``finger2`` feature ids and ``reason``). Each grasp:
-``strategy`` ("Lateral-Distal"), ``preshape``, ``trajectory``, ``digit_features`` (feature
-id per role), ``wrist_pose`` (``position`` m, ``quaternion_wxyz``, ``matrix`` 4x4
-``T_world_palm``), ``aperture_plane_z`` m, ``joints`` (``preshape``, ``expanded``,
-``grasp``: ``thumb``, ``finger1``, ``finger2`` joint lists in radians, proximal first, and
-``abduction``), ``contacts`` (``digit``, ``point``, ``normal``, ``feature``, ``link``),
-``closure`` (``projected`` and ``actual`` root sums of squares in metres and per-role
-``digits``), ``leeway`` (``clearance`` m, ``wrist_error`` [x, y, z] m, ``travel`` rad),
-``quality`` (``min_friction`` in the contacts' plane, null when no friction suffices;
-``force_closure`` and ``epsilon`` in 3-D; ``friction``), ``task_deviation``,
+``failures`` (``thumb``, ``finger1``, ``finger2`` feature ids, ``reason`` and ``object``);
+``objects`` of a tabletop scene (``id``, ``features``, ``lower`` and ``upper`` corners m,
+``height``, ``length``, ``width`` m, ``note``: why it gave no grasping set or was not
+planned). Each grasp: ``strategy`` ("Lateral-Distal"), ``preshape``, ``trajectory``,
+``digit_features`` (feature id per role), ``wrist_pose`` (``position`` m,
+``quaternion_wxyz``, ``matrix`` 4x4 ``T_world_palm``), ``aperture_plane_z`` m, ``joints``
+(``preshape``, ``expanded``, ``grasp``: ``thumb``, ``finger1``, ``finger2`` joint lists in
+radians, proximal first, and ``abduction``), ``contacts`` (``digit``, ``point``, ``normal``,
+``feature``, ``link``), ``closure`` (``projected`` and ``actual`` root sums of squares in
+metres and per-role ``digits``), ``leeway`` (``clearance`` m, ``wrist_error`` [x, y, z] m,
+``travel`` rad), ``quality`` (``min_friction`` in the contacts' plane, null when no friction
+suffices; ``force_closure`` and ``epsilon`` in 3-D; ``friction``), ``task_deviation``,
 ``trajectories`` (a note per trajectory tried, a sentence that begins "chosen: ", "not
-chosen: " or "rejected: " and says why) and ``score`` (lower ranks first). SI units
-throughout.
+chosen: " or "rejected: " and says why) ``score`` (lower ranks first) and ``object`` (the id
+of the object it takes, null for an input of one object). SI units throughout.
 
 :func:`read_plan` gives a file back as the :class:`~preshape.planning.Plan` it was written
 from, with what the file keeps: each feature's summary (:class:`RecordedFeature`, its
@@ -65,6 +69,8 @@ from preshape.planning.result import (
     Plan,
     PlanInput,
     Quality,
+    SceneObject,
+    Tabletop,
     ViewRecord,
 )
 from preshape.planning.sets import FeatureLike, GraspingSet
@@ -140,6 +146,25 @@ def _feature(feature: FeatureLike) -> dict[str, Any]:
     }
 
 
+def _tabletop(tabletop: Tabletop | None) -> dict[str, Any] | None:
+    if tabletop is None:
+        return None
+    return {"tilt": tabletop.tilt, "shift": tabletop.shift, "warnings": list(tabletop.warnings)}
+
+
+def _object(obj: SceneObject) -> dict[str, Any]:
+    return {
+        "id": obj.id,
+        "features": list(obj.features),
+        "lower": _floats(obj.lower),
+        "upper": _floats(obj.upper),
+        "height": float(obj.height),
+        "length": float(obj.length),
+        "width": float(obj.width),
+        "note": obj.note,
+    }
+
+
 def _view(view: ViewRecord) -> dict[str, Any]:
     k = view.intrinsics
     return {
@@ -193,6 +218,7 @@ def _grasp(grasp: Grasp, roles: Mapping[str, int]) -> dict[str, Any]:
         "task_deviation": float(grasp.task_deviation),
         "trajectories": {kind: note.sentence for kind, note in grasp.trajectories.items()},
         "score": float(grasp.score),
+        "object": grasp.object,
     }
 
 
@@ -226,6 +252,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
             "n_views": int(plan.input.n_views),
             "n_points": int(plan.input.n_points),
             "views": [_view(v) for v in plan.input.views],
+            "tabletop": _tabletop(plan.input.tabletop),
         },
         "hand": hand_to_dict(plan.hand),
         "task": plan.task.value,
@@ -239,9 +266,11 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
                 "finger1": f.grasping_set.finger1,
                 "finger2": f.grasping_set.finger2,
                 "reason": f.reason,
+                "object": f.object,
             }
             for f in plan.failures
         ],
+        "objects": [_object(o) for o in plan.objects],
     }
 
 
@@ -289,6 +318,7 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
             n_views=source["n_views"],
             n_points=source["n_points"],
             views=tuple(_recorded_view(v) for v in source["views"]),
+            tabletop=_recorded_tabletop(source["tabletop"]),
         ),
         hand=hand,
         task=Preshape.parse(data["task"]),
@@ -297,8 +327,34 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
         timings=dict(data["timings"]),
         grasps=tuple(_recorded_grasp(hand, g) for g in data["grasps"]),
         failures=tuple(
-            Failure(_grasping_set(f), RecordedReason(f["reason"])) for f in data["failures"]
+            Failure(_grasping_set(f), RecordedReason(f["reason"]), object=f["object"])
+            for f in data["failures"]
         ),
+        objects=tuple(_recorded_object(o) for o in data["objects"]),
+    )
+
+
+def _recorded_tabletop(entry: Mapping[str, Any] | None) -> Tabletop | None:
+    if entry is None:
+        return None
+    tilt, shift = entry["tilt"], entry["shift"]
+    return Tabletop(
+        tilt=None if tilt is None else float(tilt),
+        shift=None if shift is None else float(shift),
+        warnings=tuple(entry["warnings"]),
+    )
+
+
+def _recorded_object(entry: Mapping[str, Any]) -> SceneObject:
+    return SceneObject(
+        id=int(entry["id"]),
+        features=tuple(int(i) for i in entry["features"]),
+        lower=np.array(entry["lower"], dtype=float),
+        upper=np.array(entry["upper"], dtype=float),
+        height=float(entry["height"]),
+        length=float(entry["length"]),
+        width=float(entry["width"]),
+        note=str(entry["note"]),
     )
 
 
@@ -389,4 +445,5 @@ def _recorded_grasp(hand: Hand, entry: Mapping[str, Any]) -> Grasp:
             kind: RecordedNote(_noted(note), note) for kind, note in entry["trajectories"].items()
         },
         score=float(entry["score"]),
+        object=entry["object"],
     )

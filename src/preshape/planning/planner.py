@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from preshape.arrays import FloatArray
+from preshape.arrays import BoolArray, FloatArray
 from preshape.errors import PlanningError, TooLowError, TooWideError
 from preshape.hand import Hand, Preshape, aperture_size, forward_kinematics
 from preshape.planning.context import PlanContext
@@ -34,7 +34,7 @@ from preshape.planning.options import PlanOptions
 from preshape.planning.preshapes import preshape_table
 from preshape.planning.ranking import ranked
 from preshape.planning.reasons import FailureKind, NoGrasp
-from preshape.planning.result import Failure, Grasp, Plan, PlanInput, Prepared
+from preshape.planning.result import Failure, Grasp, Plan, PlanInput, Prepared, SceneObject
 from preshape.planning.retries import retry_sets
 from preshape.planning.sets import (
     CachedFeature,
@@ -88,13 +88,16 @@ def plan_features(
     options: PlanOptions | None = None,
     obstacles: ArrayLike | None = None,
     obstacle_normals: ArrayLike | None = None,
+    neighbours: ArrayLike | None = None,
 ) -> Plan:
     """Plan grasps of one object, given as graspable ``features`` in the world frame.
 
     ``task`` names the preshape; ``wrist_error`` is the half-width (m) of the wrist error box,
     one value or (x, y, z); ``ground_z`` the table's height (m); ``obstacles`` (M, 3) m are
     further object points the hand must not hit (the rest of a scan), ``obstacle_normals``
-    (M, 3) their outward normals. Unknown tasks and NaN features raise
+    (M, 3) their outward normals; ``neighbours`` (K, 3) m are the points of other things
+    near it (other objects, walls) that the hand must not hit either, but that are not the
+    object's: its size is its own. Unknown tasks and NaN features raise
     :class:`PlanningError`; objects wider than the hand spans its subclass
     :class:`TooWideError`, and objects wholly below the lowest aperture plane the tips can
     take (:func:`lowest_plane`) :class:`TooLowError`. The plan's input is ``"features"``.
@@ -116,6 +119,8 @@ def plan_features(
         adopt=opts.adopt,
     )
     _check_size(features, obstacles, scene, the_hand, options=opts)
+    if neighbours is not None:
+        scene = scene.with_others(neighbours, voxel=opts.voxel)
     by_id: dict[int, FeatureLike] = {int(f.id): CachedFeature(f) for f in features}
     sets = candidate_sets(list(by_id.values()), options=opts)
     grasps: list[Grasp] = []
@@ -224,15 +229,24 @@ def plan(
         )
     else:
         raise bad_source(source, more=", a prepared input or a list of features")
-    result = plan_features(
-        ready.features,
-        hand=hand,
-        task=preshape,
-        wrist_error=wrist_error,
-        options=options,
-        obstacles=ready.obstacles,
-        obstacle_normals=ready.obstacle_normals,
-    )
+    if ready.objects:
+        result = plan_objects(
+            ready,
+            hand=read_hand(hand),
+            task=preshape,
+            wrist_error=parse_wrist_error(wrist_error),
+            options=options or PlanOptions(),
+        )
+    else:
+        result = plan_features(
+            ready.features,
+            hand=hand,
+            task=preshape,
+            wrist_error=wrist_error,
+            options=options,
+            obstacles=ready.obstacles,
+            obstacle_normals=ready.obstacle_normals,
+        )
     return replace(
         result,
         input=ready.plan_input,
@@ -242,4 +256,59 @@ def plan(
             "planning": result.timings["planning"],
             "total": before + time.perf_counter() - start,
         },
+    )
+
+
+def plan_objects(
+    ready: Prepared,
+    *,
+    hand: Hand,
+    task: Preshape,
+    wrist_error: tuple[float, float, float],
+    options: PlanOptions,
+) -> Plan:
+    """Plan every object of a tabletop scene prepared (``ready.objects``) with its own
+    features and points, every other point above the table its neighbours', and rank the
+    grasps of all together; an object too wide or too low for the hand, or with no feature,
+    is not planned and its note says why."""
+    grasps: list[Grasp] = []
+    failures: list[Failure] = []
+    objects: list[SceneObject] = []
+    planning = 0.0
+    assert ready.obstacle_owner is not None  # a tabletop scene prepared has its owners
+    for obj in ready.objects:
+        features = [f for f in ready.features if int(f.id) in obj.features]
+        own: BoolArray = ready.obstacle_owner == obj.id
+        if not features:
+            objects.append(replace(obj, note="segmentation found no graspable feature"))
+            continue
+        try:
+            result = plan_features(
+                features,
+                hand=hand,
+                task=task,
+                wrist_error=wrist_error,
+                options=options,
+                obstacles=ready.obstacles[own],
+                obstacle_normals=ready.obstacle_normals[own],
+                neighbours=ready.obstacles[~own],
+            )
+        except (TooWideError, TooLowError) as error:
+            objects.append(replace(obj, note=str(error)))
+            continue
+        planning += result.timings["planning"]
+        grasps += [replace(g, object=obj.id) for g in result.grasps]
+        failures += [replace(f, object=obj.id) for f in result.failures]
+        note = "" if result.no_sets is None else result.no_sets.sentence
+        objects.append(replace(obj, note=note))
+    return Plan(
+        input=ready.plan_input,
+        hand=hand,
+        task=task,
+        wrist_error=wrist_error,
+        features=ready.features,
+        timings={"planning": planning},
+        grasps=tuple(ranked(grasps, hand, error_z=wrist_error[2], ground_z=0.0)),
+        failures=tuple(failures),
+        objects=tuple(objects),
     )

@@ -5,22 +5,44 @@ cannot check, the plan against its own hand and its own features.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any, get_args
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from preshape.errors import HandError, PlanningError, SensingError
-from preshape.files import finite_number, shown
+from preshape.files import shown
 from preshape.hand import ROLES, Hand, apply_coupling, hand_from_dict
+from preshape.planning.checks import (
+    at_least,
+    boolean,
+    choice,
+    coordinate,
+    count,
+    fail,
+    integer,
+    list_of,
+    map_of,
+    matrix,
+    non_negative,
+    number,
+    optional,
+    optional_matrix,
+    optional_non_negative,
+    params,
+    record,
+    text,
+    unit,
+    vector,
+)
 from preshape.planning.reasons import NoteKind
 from preshape.segmentation.models import Kind
-from preshape.sensing.scan import MAX_COORDINATE, Intrinsics
+from preshape.sensing.scan import Intrinsics
 
 SCHEMA = "preshape.plan/2"
 #: Earlier schemas read, each as the current one: a ``preshape.plan/1`` file has no
-#: ``input.views``.
+#: ``input.views``, ``input.tabletop``, ``objects`` or grasps' and failures' ``object``.
 READ_SCHEMAS = ("preshape.plan/1", SCHEMA)
 
 #: How far (radians) a plan's joint value may lie outside its limit, or off its coupling:
@@ -29,169 +51,19 @@ JOINT_TOLERANCE = 1e-6
 #: How far (metres) below zero a digit's projected closure distance may be: the rounding of
 #: a digit placed on its feature (the thumb is), a few 1e-11 m in the planner's plans.
 DISTANCE_TOLERANCE = 1e-9
-#: How far from 1 the length of a unit normal in a plan file may be.
-UNIT_TOLERANCE = 1e-6
 
-Check = Callable[[Any, str], None]
-
-
-def _fail(path: str, expected: str, value: Any) -> PlanningError:
-    text = shown(value)
-    if len(text) > 60:
-        text = text[:57] + "..."
-    return PlanningError(f"plan file field {path}: expected {expected}, got {text}")
-
-
-def _number_check(value: Any, path: str) -> None:
-    if finite_number(value) is None:
-        raise _fail(path, "a finite number", value)
-
-
-def _at_least(low: float, expected: str) -> Check:
-    def check(value: Any, path: str) -> None:
-        number = finite_number(value)
-        if number is None or number < low:
-            raise _fail(path, expected, value)
-
-    return check
-
-
-_non_negative = _at_least(0.0, "a finite number >= 0")
-_distance = _at_least(-DISTANCE_TOLERANCE, f"a distance >= 0 m (to within {DISTANCE_TOLERANCE:g})")
-
-
-def _optional_non_negative(value: Any, path: str) -> None:
-    if value is not None:
-        _non_negative(value, path)
-
-
-def _int_check(value: Any, path: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise _fail(path, "a whole number", value)
-
-
-def _coordinate(value: Any, path: str) -> None:
-    _number_check(value, path)
-    if abs(value) > MAX_COORDINATE:
-        raise _fail(path, f"a coordinate within ±{MAX_COORDINATE:g} m", value)
-
-
-def _unit(value: Any, path: str) -> None:
-    _vector(3)(value, path)
-    with np.errstate(over="ignore"):  # huge entries: not a unit vector either
-        length = float(np.linalg.norm(np.array(value, dtype=float)))
-    if not abs(length - 1.0) <= UNIT_TOLERANCE:
-        raise _fail(path, f"a unit vector (length 1 to within {UNIT_TOLERANCE:g})", value)
-
-
-def _count_check(value: Any, path: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise _fail(path, "a whole number >= 0", value)
-
-
-def _str_check(value: Any, path: str) -> None:
-    if not isinstance(value, str):
-        raise _fail(path, "a string", value)
-
-
-def _bool_check(value: Any, path: str) -> None:
-    if not isinstance(value, bool):
-        raise _fail(path, "true or false", value)
-
-
-def _vector(n: int | None, item: Check = _number_check) -> Check:
-    def check(value: Any, path: str) -> None:
-        if not isinstance(value, list) or (n is not None and len(value) != n):
-            raise _fail(path, f"a list of {n} numbers" if n else "a list of numbers", value)
-        for i, v in enumerate(value):
-            item(v, f"{path}[{i}]")
-
-    return check
-
-
-def _matrix(value: Any, path: str) -> None:
-    if not isinstance(value, list) or len(value) != 4:
-        raise _fail(path, "a 4x4 matrix (4 lists of 4 numbers)", value)
-    for i, row in enumerate(value):
-        _vector(4)(row, f"{path}[{i}]")
-    T = np.array(value, dtype=float)
-    R = T[:3, :3]
-    # Huge entries overflow to infinity here, which then fails the test, as it should.
-    with np.errstate(over="ignore", invalid="ignore"):
-        rigid = np.allclose(R @ R.T, np.eye(3), atol=1e-6) and np.allclose(T[3], [0, 0, 0, 1])
-    if not rigid:
-        raise _fail(path, "a rigid transform (orthonormal rotation, last row 0 0 0 1)", value)
-    if np.linalg.det(R) < 0:
-        raise _fail(path, "a proper rotation (determinant +1), not a mirror", value)
-
-
-def _optional_matrix(value: Any, path: str) -> None:
-    if value is not None:
-        _matrix(value, path)
-
-
-def _record(fields: Mapping[str, Check], *, extra: bool = False) -> Check:
-    def check(value: Any, path: str) -> None:
-        if not isinstance(value, dict):
-            raise _fail(path, f"an object with {', '.join(fields)}", value)
-        for key, field_check in fields.items():
-            if key not in value:
-                raise PlanningError(f"plan file field {path}.{key}: missing")
-            field_check(value[key], f"{path}.{key}")
-        unknown = sorted(str(key) for key in set(value) - set(fields))
-        if unknown and not extra:
-            raise PlanningError(
-                f"plan file field {path}: unknown keys {shown(unknown)}; "
-                f"accepted: {', '.join(fields)}"
-            )
-
-    return check
-
-
-def _list_of(item: Check) -> Check:
-    def check(value: Any, path: str) -> None:
-        if not isinstance(value, list):
-            raise _fail(path, "a list", value)
-        for i, v in enumerate(value):
-            item(v, f"{path}[{i}]")
-
-    return check
-
-
-def _map_of(item: Check) -> Check:
-    def check(value: Any, path: str) -> None:
-        if not isinstance(value, dict):
-            raise _fail(path, "an object", value)
-        for k, v in value.items():
-            item(v, f"{path}.{k}")
-
-    return check
-
-
-def _params(value: Any, path: str) -> None:
-    if not isinstance(value, dict):
-        raise _fail(path, "an object of numbers and lists of numbers", value)
-    for k, v in value.items():
-        (_vector(None) if isinstance(v, list) else _number_check)(v, f"{path}.{k}")
-
-
-def _choice(options: tuple[str, ...]) -> Check:
-    def check(value: Any, path: str) -> None:
-        if value not in options:
-            raise _fail(path, f"one of {', '.join(options)}", value)
-
-    return check
+_distance = at_least(-DISTANCE_TOLERANCE, f"a distance >= 0 m (to within {DISTANCE_TOLERANCE:g})")
 
 
 def _pose_check(value: Any, path: str) -> None:
-    fields = {"position": _vector(3, _coordinate), "quaternion_wxyz": _vector(4), "matrix": _matrix}
-    _record(fields)(value, path)
+    fields = {"position": vector(3, coordinate), "quaternion_wxyz": vector(4), "matrix": matrix}
+    record(fields)(value, path)
     T = np.array(value["matrix"], dtype=float)
     q = np.array(value["quaternion_wxyz"], dtype=float)
     position = np.array(value["position"], dtype=float)
-    with np.errstate(over="ignore", invalid="ignore"):  # huge entries: see _matrix
+    with np.errstate(over="ignore", invalid="ignore"):  # huge entries: see matrix
         if abs(float(np.linalg.norm(q)) - 1.0) > 1e-6:
-            raise _fail(f"{path}.quaternion_wxyz", "a unit quaternion", value["quaternion_wxyz"])
+            raise fail(f"{path}.quaternion_wxyz", "a unit quaternion", value["quaternion_wxyz"])
         R = Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
         agree = np.allclose(R, T[:3, :3], atol=1e-6) and np.allclose(T[:3, 3], position, atol=1e-9)
     if not agree:
@@ -201,21 +73,13 @@ def _pose_check(value: Any, path: str) -> None:
 
 
 def _notes(value: Any, path: str) -> None:
-    _map_of(_str_check)(value, path)
+    map_of(text)(value, path)
     for kind, note in value.items():
         if kind not in ("proximal", "distal"):
-            raise _fail(f"{path}.{kind}", "a note on 'proximal' or 'distal'", note)
+            raise fail(f"{path}.{kind}", "a note on 'proximal' or 'distal'", note)
         if NoteKind.of(note) is None:
             begins = ", ".join(f"'{k.value}: '" for k in NoteKind)
-            raise _fail(f"{path}.{kind}", f"a sentence beginning {begins}", note)
-
-
-def _optional(check: Check) -> Check:
-    def optional(value: Any, path: str) -> None:
-        if value is not None:
-            check(value, path)
-
-    return optional
+            raise fail(f"{path}.{kind}", f"a sentence beginning {begins}", note)
 
 
 def _projection(value: Any, path: str) -> None:
@@ -223,118 +87,142 @@ def _projection(value: Any, path: str) -> None:
     pinhole = value["intrinsics"] is not None
     orthographic = value["pixel_size"] is not None and value["origin"] is not None
     if pinhole == orthographic or (pinhole and value["pixel_size"] is not None):
-        raise _fail(path, "intrinsics, or pixel_size and origin (the others null)", value)
+        raise fail(path, "intrinsics, or pixel_size and origin (the others null)", value)
     if pinhole:
         fx, fy, cx, cy = value["intrinsics"]
         try:
             Intrinsics(fx, fy, cx, cy)
         except SensingError as error:
-            raise _fail(f"{path}.intrinsics", str(error), value["intrinsics"]) from None
+            raise fail(f"{path}.intrinsics", str(error), value["intrinsics"]) from None
 
 
 def _view_check(value: Any, path: str) -> None:
-    _record(
+    record(
         {
-            "T_world_sensor": _matrix,
-            "shape": _vector(2, _count_check),
-            "intrinsics": _optional(_vector(4)),
-            "pixel_size": _optional(_at_least(1e-9, "a pixel size > 0 (m)")),
-            "origin": _optional(_vector(2, _coordinate)),
+            "T_world_sensor": matrix,
+            "shape": vector(2, count),
+            "intrinsics": optional(vector(4)),
+            "pixel_size": optional(at_least(1e-9, "a pixel size > 0 (m)")),
+            "origin": optional(vector(2, coordinate)),
         }
     )(value, path)
     _projection(value, path)
 
 
-_JOINT_STATE = _record(
+_JOINT_STATE = record(
     {
-        "thumb": _vector(None),
-        "finger1": _vector(None),
-        "finger2": _vector(None),
-        "abduction": _number_check,
+        "thumb": vector(None),
+        "finger1": vector(None),
+        "finger2": vector(None),
+        "abduction": number,
     }
 )
-_ROLE_IDS = {role: _int_check for role in ROLES}
-_CLOSURE = _record({"projected": _distance, "actual": _non_negative})
-_GRASP = _record(
+_ROLE_IDS = {role: integer for role in ROLES}
+_CLOSURE = record({"projected": _distance, "actual": non_negative})
+_GRASP = record(
     {
-        "strategy": _str_check,
-        "preshape": _choice(("precision", "lateral", "manipulation", "hook")),
-        "trajectory": _choice(("proximal", "distal")),
-        "digit_features": _record(_ROLE_IDS),
+        "strategy": text,
+        "preshape": choice(("precision", "lateral", "manipulation", "hook")),
+        "trajectory": choice(("proximal", "distal")),
+        "digit_features": record(_ROLE_IDS),
         "wrist_pose": _pose_check,
-        "aperture_plane_z": _coordinate,
-        "joints": _record(
+        "aperture_plane_z": coordinate,
+        "joints": record(
             {"preshape": _JOINT_STATE, "expanded": _JOINT_STATE, "grasp": _JOINT_STATE}
         ),
-        "contacts": _list_of(
-            _record(
+        "contacts": list_of(
+            record(
                 {
-                    "digit": _choice(ROLES),
-                    "point": _vector(3, _coordinate),
-                    "normal": _unit,
-                    "feature": _int_check,
-                    "link": _int_check,
+                    "digit": choice(ROLES),
+                    "point": vector(3, coordinate),
+                    "normal": unit,
+                    "feature": integer,
+                    "link": integer,
                 }
             )
         ),
-        "closure": _record(
+        "closure": record(
             {
-                "projected": _non_negative,
-                "actual": _non_negative,
-                "digits": _record({role: _CLOSURE for role in ROLES}),
+                "projected": non_negative,
+                "actual": non_negative,
+                "digits": record({role: _CLOSURE for role in ROLES}),
             }
         ),
-        "leeway": _record(
+        "leeway": record(
             {
-                "clearance": _non_negative,
-                "wrist_error": _vector(3, _non_negative),
-                "travel": _non_negative,
+                "clearance": non_negative,
+                "wrist_error": vector(3, non_negative),
+                "travel": non_negative,
             }
         ),
-        "quality": _record(
+        "quality": record(
             {
-                "min_friction": _optional_non_negative,
-                "force_closure": _bool_check,
-                "epsilon": _non_negative,
-                "friction": _non_negative,
+                "min_friction": optional_non_negative,
+                "force_closure": boolean,
+                "epsilon": non_negative,
+                "friction": non_negative,
             }
         ),
-        "task_deviation": _non_negative,
+        "task_deviation": non_negative,
         "trajectories": _notes,
-        "score": _number_check,
+        "score": number,
+        "object": optional(count),
     }
 )
-_PLAN = _record(
+_PLAN = record(
     {
-        "schema": _choice(READ_SCHEMAS),
-        "input": _record(
+        "schema": choice(READ_SCHEMAS),
+        "input": record(
             {
-                "kind": _str_check,
-                "source": _str_check,
-                "T_world_object": _optional_matrix,
-                "n_views": _count_check,
-                "n_points": _count_check,
-                "views": _list_of(_view_check),
+                "kind": text,
+                "source": text,
+                "T_world_object": optional_matrix,
+                "n_views": count,
+                "n_points": count,
+                "views": list_of(_view_check),
+                "tabletop": optional(
+                    record(
+                        {
+                            "tilt": optional(non_negative),
+                            "shift": optional(number),
+                            "warnings": list_of(text),
+                        }
+                    )
+                ),
             }
         ),
-        "hand": _record({"name": _str_check}, extra=True),
-        "task": _choice(("precision", "lateral", "manipulation", "hook")),
-        "wrist_error": _vector(3, _non_negative),
-        "features": _list_of(
-            _record(
+        "hand": record({"name": text}, extra=True),
+        "task": choice(("precision", "lateral", "manipulation", "hook")),
+        "wrist_error": vector(3, non_negative),
+        "features": list_of(
+            record(
                 {
-                    "id": _int_check,
-                    "kind": _choice(get_args(Kind)),
-                    "params": _params,
-                    "area": _non_negative,
-                    "centroid": _vector(3, _coordinate),
-                    "normal": _unit,
+                    "id": integer,
+                    "kind": choice(get_args(Kind)),
+                    "params": params,
+                    "area": non_negative,
+                    "centroid": vector(3, coordinate),
+                    "normal": unit,
                 }
             )
         ),
-        "timings": _map_of(_non_negative),
-        "grasps": _list_of(_GRASP),
-        "failures": _list_of(_record({**_ROLE_IDS, "reason": _str_check})),
+        "timings": map_of(non_negative),
+        "grasps": list_of(_GRASP),
+        "failures": list_of(record({**_ROLE_IDS, "reason": text, "object": optional(count)})),
+        "objects": list_of(
+            record(
+                {
+                    "id": count,
+                    "features": list_of(integer),
+                    "lower": vector(3, coordinate),
+                    "upper": vector(3, coordinate),
+                    "height": non_negative,
+                    "length": non_negative,
+                    "width": non_negative,
+                    "note": text,
+                }
+            )
+        ),
     }
 )
 
@@ -347,7 +235,7 @@ def _joint_state(hand: Hand, state: Mapping[str, Any], path: str) -> None:
     for role in ROLES:
         values, where = state[role], f"{path}.{role}"
         if len(values) != hand.n_joints:
-            raise _fail(
+            raise fail(
                 where,
                 f"{hand.n_joints} joint values {list(hand.joint_names)} (radians) for hand "
                 f"{hand.name!r}",
@@ -355,7 +243,7 @@ def _joint_state(hand: Hand, state: Mapping[str, Any], path: str) -> None:
             )
         for i, joint in enumerate(hand.joints):
             if not joint.lower - JOINT_TOLERANCE <= values[i] <= joint.upper + JOINT_TOLERANCE:
-                raise _fail(
+                raise fail(
                     f"{where}[{i}]",
                     f"radians in [{joint.lower:.6g}, {joint.upper:.6g}], the {joint.name} "
                     f"joint's limits {of_hand}",
@@ -365,7 +253,7 @@ def _joint_state(hand: Hand, state: Mapping[str, Any], path: str) -> None:
         for i, joint in enumerate(hand.joints):
             c = joint.coupling
             if c is not None and abs(coupled[i] - values[i]) > JOINT_TOLERANCE:
-                raise _fail(
+                raise fail(
                     f"{where}[{i}]",
                     f"{coupled[i]:.6g} = {c.ratio:.6g} * {c.driver} + {c.offset:.6g} radians, "
                     f"the {joint.name} joint's coupling {of_hand}",
@@ -373,7 +261,7 @@ def _joint_state(hand: Hand, state: Mapping[str, Any], path: str) -> None:
                 )
     low, high = hand.abduction.lower, hand.abduction.upper
     if not low - JOINT_TOLERANCE <= state["abduction"] <= high + JOINT_TOLERANCE:
-        raise _fail(
+        raise fail(
             f"{path}.abduction",
             f"radians in [{low:.6g}, {high:.6g}], the abduction limits {of_hand}",
             state["abduction"],
@@ -385,14 +273,14 @@ def _feature_ids(features: list[dict[str, Any]]) -> set[int]:
     ids: set[int] = set()
     for i, feature in enumerate(features):
         if feature["id"] in ids:
-            raise _fail(f"plan.features[{i}].id", "an id no other feature has", feature["id"])
+            raise fail(f"plan.features[{i}].id", "an id no other feature has", feature["id"])
         ids.add(feature["id"])
     return ids
 
 
 def _known_feature(ids: set[int], value: int, path: str) -> None:
     if value not in ids:
-        raise _fail(path, f"the id of one of plan.features, {shown(sorted(ids))}", value)
+        raise fail(path, f"the id of one of plan.features, {shown(sorted(ids))}", value)
 
 
 # The parameters each kind of feature has (None: a number, else a list's length).
@@ -409,7 +297,7 @@ def _against_hand_and_features(data: dict[str, Any], hand: Hand) -> None:
     links, and feature ids among the plan's features."""
     given = data["input"]
     if given["kind"] != "features" and given["n_views"] < 1:
-        raise _fail(
+        raise fail(
             "plan.input.n_views", f"at least 1 view for a {given['kind']} input", given["n_views"]
         )
     ids = _feature_ids(data["features"])
@@ -422,14 +310,14 @@ def _against_hand_and_features(data: dict[str, Any], hand: Hand) -> None:
                 or (size is not None and len(value) != size)
             ):
                 expected = "a number" if size is None else f"a list of {size} numbers"
-                raise _fail(
+                raise fail(
                     f"plan.features[{f}].params.{key}", f"{expected} for a {feature['kind']}", value
                 )
     for g, grasp in enumerate(data["grasps"]):
         where = f"plan.grasps[{g}]"
         strategy = f"{grasp['preshape']}-{grasp['trajectory']}"
         if grasp["strategy"].lower() != strategy:
-            raise _fail(
+            raise fail(
                 f"{where}.strategy",
                 f"{strategy!r} (its preshape and trajectory), any case",
                 grasp["strategy"],
@@ -437,7 +325,7 @@ def _against_hand_and_features(data: dict[str, Any], hand: Hand) -> None:
         touches = [(contact["digit"], contact["link"]) for contact in grasp["contacts"]]
         for c, touch in enumerate(touches):
             if touch in touches[:c]:
-                raise _fail(
+                raise fail(
                     f"{where}.contacts[{c}]", "one contact per digit and link", grasp["contacts"][c]
                 )
         for name, state in grasp["joints"].items():
@@ -447,7 +335,7 @@ def _against_hand_and_features(data: dict[str, Any], hand: Hand) -> None:
         for c, contact in enumerate(grasp["contacts"]):
             _known_feature(ids, contact["feature"], f"{where}.contacts[{c}].feature")
             if not 0 <= contact["link"] <= hand.n_joints:
-                raise _fail(
+                raise fail(
                     f"{where}.contacts[{c}].link",
                     f"a link of hand {hand.name!r}, 0 to {hand.n_joints - 1}, or "
                     f"{hand.n_joints} for the fingertip",
@@ -456,17 +344,37 @@ def _against_hand_and_features(data: dict[str, Any], hand: Hand) -> None:
     for f, failure in enumerate(data["failures"]):
         for role in ROLES:
             _known_feature(ids, failure[role], f"plan.failures[{f}].{role}")
+    _objects_known(data, ids)
+
+
+def _objects_known(data: dict[str, Any], ids: set[int]) -> None:
+    """Objects of distinct ids with known features; grasps and failures name one of them."""
+    objects = [obj["id"] for obj in data["objects"]]
+    for o, obj in enumerate(data["objects"]):
+        if obj["id"] in objects[:o]:
+            raise fail(f"plan.objects[{o}].id", "an id no other object has", obj["id"])
+        for i, feature in enumerate(obj["features"]):
+            _known_feature(ids, feature, f"plan.objects[{o}].features[{i}]")
+    for key in ("grasps", "failures"):
+        for i, entry in enumerate(data[key]):
+            if entry["object"] is not None and entry["object"] not in objects:
+                expected = f"null or the id of one of plan.objects, {shown(objects)}"
+                raise fail(f"plan.{key}[{i}].object", expected, entry["object"])
 
 
 def _upgraded(data: Any) -> Any:
-    """A ``preshape.plan/1`` document as the current schema has it (a copy, with no
-    ``input.views``); anything else as it is."""
+    """A ``preshape.plan/1`` document as the current schema has it (a copy, with no views,
+    tabletop or objects); anything else as it is."""
     if not (isinstance(data, dict) and data.get("schema") == READ_SCHEMAS[0]):
         return data
-    upgraded = {**data, "schema": SCHEMA}
+    upgraded = {"objects": [], **data, "schema": SCHEMA}
     source = data.get("input")
-    if isinstance(source, dict) and "views" not in source:
-        upgraded["input"] = {**source, "views": []}
+    if isinstance(source, dict):
+        upgraded["input"] = {"views": [], "tabletop": None, **source}
+    for key in ("grasps", "failures"):
+        entries = data.get(key)
+        if isinstance(entries, list):
+            upgraded[key] = [{"object": None, **e} if isinstance(e, dict) else e for e in entries]
     return upgraded
 
 

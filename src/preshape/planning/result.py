@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from preshape.arrays import FloatArray
+from preshape.arrays import FloatArray, IntArray
 from preshape.hand import ROLES, Hand, Preshape, Strategy
 from preshape.planning.reasons import FailureKind, NoGrasp, NoSets, Note, RecordedReason
 from preshape.planning.sets import FeatureLike, GraspingSet
@@ -82,7 +82,8 @@ class Grasp:
     ``grasp`` states; ``trajectories`` notes, for each trajectory tried, whether it was
     chosen, not chosen or rejected, and why; ``task_deviation`` is the task preshape rule's
     value at the grasp configuration (radians, or radians² for MANIPULATION), averaged over
-    the digits; ``score`` ranks grasps (lower is better).
+    the digits; ``score`` ranks grasps (lower is better); ``object`` is the id of the object
+    of a tabletop scene it takes (:class:`SceneObject`), None where the input was one object.
     """
 
     strategy: Strategy
@@ -97,6 +98,7 @@ class Grasp:
     task_deviation: float
     trajectories: Mapping[str, Note]
     score: float
+    object: int | None = None
 
     @property
     def digit_features(self) -> dict[str, int]:
@@ -107,10 +109,11 @@ class Grasp:
 @dataclass(frozen=True)
 class Failure:
     """A grasping set that gave no grasp, and why (``why``; a plan file read back keeps the
-    sentence only)."""
+    sentence only); the ``object`` of a tabletop scene it was on, as for a grasp."""
 
     grasping_set: GraspingSet
     why: NoGrasp | RecordedReason
+    object: int | None = None
 
     @property
     def kind(self) -> FailureKind | None:
@@ -121,6 +124,35 @@ class Failure:
     def reason(self) -> str:
         """The reason as a sentence."""
         return self.why.sentence
+
+
+@dataclass(frozen=True, eq=False)
+class SceneObject:
+    """One object of a tabletop scene, isolated on the table
+    (:func:`preshape.sensing.isolate_objects`): its ``id``, the ids of its graspable
+    ``features``, its bounding box ``lower``..``upper`` (3,) m in the world, its ``height``
+    above the table and its footprint's ``length`` >= ``width`` (m); ``note`` says why it was
+    not planned, or gave no grasping set (empty otherwise)."""
+
+    id: int
+    features: tuple[int, ...]
+    lower: FloatArray
+    upper: FloatArray
+    height: float
+    length: float
+    width: float
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class Tabletop:
+    """How a tabletop scene's world frame was set on its table: the ``tilt`` (rad) and the
+    ``shift`` (m) by which a given pose was corrected (None when the frame was built from
+    the data, with no pose given), and the ``warnings`` a user should read."""
+
+    tilt: float | None
+    shift: float | None
+    warnings: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,7 +203,8 @@ class PlanInput:
     """What was planned on: ``kind`` (``scene``, ``mesh``, ``scan``, ``depth``, ``cloud``,
     ``scanset`` or ``features``), a ``source`` description, the pose ``T_world_object``
     (4, 4) a mesh was scanned in (None otherwise), ``n_views``/``n_points`` of the data, and
-    the range ``views`` (none for a point cloud or features)."""
+    the range ``views`` (none for a point cloud or features); for a tabletop scene, how its
+    frame was set on the table (``tabletop``)."""
 
     kind: str
     source: str
@@ -179,6 +212,7 @@ class PlanInput:
     n_views: int = 0
     n_points: int = 0
     views: tuple[ViewRecord, ...] = ()
+    tabletop: Tabletop | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -189,7 +223,8 @@ class Prepared:
     ``sensing`` and ``segmentation`` took and all of preparing it took (``seconds``, fusion
     included), the fusion's ``voxel`` (m), and the range ``scans`` segmented (None for a
     point cloud). Planning it for several tasks or options (:func:`preshape.planning.plan`)
-    scans, segments and fuses once."""
+    scans, segments and fuses once. A tabletop scene has its ``objects``, and
+    ``obstacle_owner`` (M,) the object id of each obstacle point (-1: none, a wall, say)."""
 
     features: tuple[FeatureLike, ...]
     obstacles: FloatArray
@@ -200,6 +235,8 @@ class Prepared:
     seconds: float
     voxel: float
     scans: ScanSet | None
+    objects: tuple[SceneObject, ...] = ()
+    obstacle_owner: IntArray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -209,7 +246,8 @@ class Plan:
     ``grasps`` best first; ``failures`` the sets that gave none, with reasons; ``timings``
     seconds per stage (``sensing``, ``segmentation``, ``planning``, ``total``);
     ``wrist_error`` (3,) metres, the half-widths of the wrist error box; ``no_sets`` why
-    the features formed no grasping set (None where they formed one).
+    the features formed no grasping set (None where they formed one); ``objects`` the
+    objects of a tabletop scene, each grasp and failure naming its own.
     """
 
     input: PlanInput
@@ -221,6 +259,7 @@ class Plan:
     grasps: tuple[Grasp, ...]
     failures: tuple[Failure, ...]
     no_sets: NoSets | None = None
+    objects: tuple[SceneObject, ...] = ()
 
     def __bool__(self) -> bool:
         return bool(self.grasps)
