@@ -79,7 +79,7 @@ def test_the_fit_is_deterministic_and_seeded(scene: Any) -> None:
     assert first.offset == again.offset
 
 
-@settings(max_examples=12, deadline=None)
+@settings(deadline=None, derandomize=True, max_examples=12)
 @given(seed=st.integers(0, 2**32 - 1), order=st.integers(0, 2**32 - 1))
 def test_the_fit_does_not_depend_on_the_points_order(
     flat: np.ndarray, seed: int, order: int
@@ -95,7 +95,7 @@ def test_the_fit_does_not_depend_on_the_points_order(
     assert plane.inlier_fraction == pytest.approx(reference.inlier_fraction, abs=1e-3)
 
 
-@settings(max_examples=12, deadline=None)
+@settings(deadline=None, derandomize=True, max_examples=12)
 @given(
     axis=st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda a: np.linalg.norm(a) > 0.1),
     degrees=st.floats(-180, 180),

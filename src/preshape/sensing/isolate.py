@@ -65,7 +65,7 @@ BEYOND = 0.02
 #: Height (m) under which a point beyond the table's extent is the ground's, not an object's.
 LOW_BEYOND = 0.01
 #: Slope (rad) to the table beyond which a grid's pixel is steep (a veil's, if most are).
-VEIL_SLOPE = np.radians(70.0)
+VEIL_SLOPE = math.radians(70.0)
 #: Side (m) of the square cells in the table's plane whose count is a footprint's area.
 CELL = 0.002
 #: Where points lie more than a gap (or a cell) apart, the gap (cell) is this many spacings.
@@ -129,7 +129,8 @@ class Isolation:
         ``i``: every point above the table but its own, or with ``objects_only`` those of
         the other objects."""
         if not 0 <= i < len(self.objects):
-            raise SensingError(f"object {i} does not exist; accepted: 0 to {len(self.objects) - 1}")
+            accepted = f"0 to {len(self.objects) - 1}" if self.objects else "none, no object"
+            raise SensingError(f"object {i} does not exist; accepted: {accepted}")
         own = self.objects[i].indices
         if objects_only:
             others = [o.indices for j, o in enumerate(self.objects) if j != i]
