@@ -4,6 +4,7 @@ import numpy as np
 import trimesh
 
 from preshape.segmentation import SegmentOptions, segment
+from preshape.segmentation.options import FREE_FORM_ANGLE
 from preshape.sensing.striper import scan_mesh
 
 
@@ -30,3 +31,12 @@ def test_the_two_views_of_an_egg_are_one_curved_feature() -> None:
 def test_without_the_cross_view_slack_the_egg_splits_by_view() -> None:
     options = SegmentOptions(cross_view_slack=1.0)
     assert sorted(_views_per_feature(options)) == [(0,), (1,)]
+
+
+def test_free_form_merging_joins_the_views_the_slack_leaves_apart() -> None:
+    features = segment(
+        scan_mesh(_egg(0.1), source="egg"),
+        options=SegmentOptions(cross_view_slack=1.0, crease_angle=FREE_FORM_ANGLE),
+    ).features
+    assert [tuple(int(v) for v in np.unique(f.view_ids)) for f in features] == [(0, 1)]
+    assert features[0].kind == "free-form"

@@ -351,6 +351,7 @@ _PARAMS: dict[str, dict[str, int | None]] = {
     "sphere": {"centre": 3, "radius": None},
     "cylinder": {"point": 3, "axis": 3, "radius": None},
     "quadric": {"coefficients": 10, "centre": 3, "scale": None},
+    "free-form": {},
 }
 
 

@@ -29,7 +29,7 @@ from preshape.planning.options import PlanOptions
 
 #: The digits' roles in a grasping set, in the order of :attr:`GraspingSet.ids`.
 #: Feature kinds that may oppose themselves.
-CURVED_KINDS = ("sphere", "cylinder", "quadric")
+CURVED_KINDS = ("sphere", "cylinder", "quadric", "free-form")
 #: Azimuth bins of the normal direction histograms (5 degrees each).
 AZIMUTH_BINS = 72
 #: Normals needed in a bin for it to count (as a cut curve needs 3 points).

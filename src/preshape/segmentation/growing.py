@@ -72,7 +72,7 @@ class Grower:
         """(N,) float, the noise standard deviation (m) across a surface of unit ``normals``
         (N, 3) or (3,) at the flat pixel indices ``idx`` (N,).
 
-        Under the ``"depth"`` noise model the depth noise along the ray times the cosine
+        Under a sensor's noise model the pixel's noise along its ray times the cosine
         between the surface's own normal and the ray, not the smoothed measured normal's
         (blurred with the neighbours' on a face seen nearly edge-on); under ``"surface"`` the
         view's uniform estimate.
@@ -82,7 +82,8 @@ class Grower:
             return out
         toward = self.view.toward.reshape(-1, 3)[idx]
         cos = np.abs(np.einsum("...i,...i->...", normals, toward))
-        across: FloatArray = np.maximum(self.view.sigma * cos, _MIN_ACROSS * self.view.sigma)
+        along = self.view.ray_sigma.ravel()[idx]
+        across: FloatArray = np.maximum(along * cos, _MIN_ACROSS * along)
         return across
 
     def inliers(
@@ -90,15 +91,16 @@ class Grower:
     ) -> tuple[BoolArray, FloatArray | None]:
         """(N,) bool, which of the flat pixel indices ``idx`` (points ``pts`` (N, 3) m) lie
         within ``inlier_sigmas`` of ``surface``'s noise across itself (see :meth:`across`);
-        and the surface's normals at those inliers when the test needed them (the ``"depth"``
+        and the surface's normals at those inliers when the test needed them (a sensor's
         noise model), else None."""
         distance = surface.distance(pts)
         reach = self.options.inlier_sigmas
         if self.options.noise_model == "surface":
             out: BoolArray = distance < reach * self.view.point_sigma.ravel()[idx]
             return out, None
-        # The noise across is at most sigma: only points that near need the normals.
-        near = np.flatnonzero(distance < reach * self.view.sigma)
+        # The noise across is at most the noise along the ray: only points that near need the
+        # normals.
+        near = np.flatnonzero(distance < reach * self.view.ray_sigma.ravel()[idx])
         normals = surface.normals_at(pts[near])
         within = distance[near] < reach * self.across(normals, idx[near])
         out = np.zeros(len(idx), dtype=bool)

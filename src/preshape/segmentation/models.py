@@ -17,7 +17,9 @@ import scipy.linalg
 
 from preshape.arrays import FloatArray
 
-Kind = Literal["plane", "sphere", "cylinder", "quadric"]
+#: A surface's kind: a fitted model, or ``"free-form"``, smooth fitted surfaces merged (see
+#: :mod:`preshape.segmentation.freeform`).
+Kind = Literal["plane", "sphere", "cylinder", "quadric", "free-form"]
 
 #: Models in increasing order of complexity.
 ORDER: tuple[Kind, ...] = ("plane", "sphere", "cylinder", "quadric")

@@ -3,22 +3,28 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Literal
 
 import numpy as np
 
 from preshape.errors import SegmentationError
+from preshape.segmentation.noise import NOISE_MODELS, NoiseModel
+
+#: A ``crease_angle`` (rad) for real free-form objects: every crease of the procedural set and
+#: the paper's scenes between a curved surface and another is 25 degrees or more.
+FREE_FORM_ANGLE = float(np.radians(20.0))
 
 
 @dataclass(frozen=True)
 class SegmentOptions:
     """Options of :func:`preshape.segmentation.segment`.
 
-    Thresholds are multiples of the depth noise ``sigma`` (m) of each view, which is
-    ``depth_sigma`` when given, else ``depth_step * sqrt(1/12 + noise_levels²)`` (quantisation
-    plus Gaussian noise of ``noise_levels`` steps), else (unquantised depths, or data clearly
-    noisier than that) a robust estimate from the second differences of the depth grid; see
-    :func:`~preshape.segmentation.view.depth_sigma`.
+    Thresholds are multiples of the depth noise ``sigma`` (m) of each pixel, which follows the
+    view's ``noise_model``: ``depth_sigma`` when given; for the laser striper
+    ``depth_step * sqrt(1/12 + noise_levels²)`` (quantisation plus Gaussian noise of
+    ``noise_levels`` steps), else (unquantised depths, or data clearly noisier than that) a
+    robust estimate from the second differences of the depth grid; for a depth camera
+    ``sqrt((scale * z**power)² + step²/12)`` at the pixel's depth ``z``, measured on the data or
+    preset; see :func:`~preshape.segmentation.noise.depth_noise`.
 
     Attributes:
         smoothing: Gaussian smoothing sigma (pixels) before derivatives and normals; raised
@@ -27,8 +33,13 @@ class SegmentOptions:
         max_normal_noise: largest standard deviation (rad) of the measured normals.
         noise_levels: Gaussian depth noise assumed, in depth steps.
         depth_sigma: depth noise standard deviation (m), overriding the noise model.
-        noise_model: ``"depth"``: the noise lies along the sensor's rays (range images, the
-            striper), so a surface seen obliquely is measured more precisely across itself;
+        noise_model: the sensor's noise. ``"laser"`` (the striper: quantised levels),
+            ``"structured-light"`` (noise growing with depth squared) and
+            ``"time-of-flight"`` (noise the same at every depth) lie along the sensor's rays,
+            so a surface seen obliquely is measured more precisely across itself; the depth
+            cameras' are preset (:data:`~preshape.segmentation.noise.PRESETS`) unless the data
+            is clearly noisier. ``"auto"`` (the default) takes ``"laser"`` for an orthographic
+            view and, for a pinhole depth image, structured light measured on the data.
             ``"surface"``: the noise is the same across every surface (views resampled from an
             unorganised point cloud, which :func:`~preshape.segmentation.segment` selects).
         hk_sigmas: half-width of the zero band of H and K, in noise standard deviations.
@@ -56,6 +67,13 @@ class SegmentOptions:
             features, as a fraction of ``fingertip_radius``: the contact patch of a soft
             (rubber-coated) hemispherical tip is smaller than the tip, so a face narrower than
             the tip's diameter (the side of a 2 cm thick sponge or padlock) still holds it.
+        crease_angle: adjacent surfaces, not both planes, whose fitted models' normals agree
+            within this angle (rad) where they meet, with no depth discontinuity between them,
+            merge into one ``"free-form"`` surface (see
+            :mod:`~preshape.segmentation.freeform`); 0 (the default): none. ``FREE_FORM_ANGLE``
+            (20 degrees) suits real free-form objects (the bunny's scans), but also makes
+            free-form surfaces of the curved scraps that growing leaves on a polyhedron's
+            creases.
         drop_ground: drop points within ``ground_sigmas * sigma`` of the table z = 0.
         ground_sigmas: see ``drop_ground``.
     """
@@ -64,7 +82,7 @@ class SegmentOptions:
     max_normal_noise: float = float(np.radians(3.0))
     noise_levels: float = 1.0
     depth_sigma: float | None = None
-    noise_model: Literal["depth", "surface"] = "depth"
+    noise_model: NoiseModel = "auto"
     hk_sigmas: float = 2.0
     inlier_sigmas: float = 3.0
     fit_sigmas: float = 1.5
@@ -79,6 +97,7 @@ class SegmentOptions:
     min_radius: float = 0.008
     fingertip_radius: float = 0.008
     contact_fraction: float = 0.5
+    crease_angle: float = 0.0
     drop_ground: bool = True
     ground_sigmas: float = 3.0
 
@@ -98,15 +117,20 @@ class SegmentOptions:
                 f"option depth_sigma must be a positive number of metres or None, "
                 f"got {self.depth_sigma!r}"
             )
-        if self.noise_model not in ("depth", "surface"):
+        if self.noise_model not in NOISE_MODELS:
             raise SegmentationError(
-                f"option noise_model must be 'depth' or 'surface', got {self.noise_model!r}"
+                f"option noise_model must be one of {', '.join(map(repr, NOISE_MODELS))}, "
+                f"got {self.noise_model!r}"
             )
         if self.smoothing <= 0:
             raise SegmentationError(f"option smoothing must be positive, got {self.smoothing}")
         if not 0 < self.normal_tolerance < np.pi / 2:
             raise SegmentationError(
                 f"option normal_tolerance must be in (0, pi/2) rad, got {self.normal_tolerance}"
+            )
+        if not self.crease_angle < np.pi / 2:
+            raise SegmentationError(
+                f"option crease_angle must be in [0, pi/2) rad, got {self.crease_angle}"
             )
         if not 0 < self.contact_fraction <= 1:
             raise SegmentationError(

@@ -11,6 +11,7 @@ from preshape.arrays import IntArray
 from preshape.errors import SegmentationError
 from preshape.segmentation.cloud import cloud_views
 from preshape.segmentation.features import Feature, build_feature, fingertip_opening, refit_group
+from preshape.segmentation.freeform import absorb_leftovers, merged, smooth_unions
 from preshape.segmentation.growing import Patch, grow_view
 from preshape.segmentation.merging import merge_patches
 from preshape.segmentation.options import SegmentOptions
@@ -95,10 +96,18 @@ def segment(
             cross_view_slack=options.cross_view_slack,
         )
     ]
-    t1 = time.perf_counter()
-    whole = [build_feature(-1, g, views, g.masks) for g in groups]
     # A surface of less area than the fingertip's disk cannot hold it.
     disk = np.pi * options.fingertip_radius**2
+    if options.crease_angle > 0:
+        groups = absorb_leftovers(
+            [
+                merged(groups, members, views)
+                for members in smooth_unions(groups, views, crease_angle=options.crease_angle)
+            ],
+            views,
+        )
+    t1 = time.perf_counter()
+    whole = [build_feature(-1, g, views, g.masks) for g in groups]
     opened = [
         {
             v: fingertip_opening(

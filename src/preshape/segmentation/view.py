@@ -15,17 +15,19 @@ from preshape.segmentation.curvature import (
     hk_types,
     smooth,
 )
+from preshape.segmentation.noise import (
+    MAD_TO_SIGMA,
+    MIN_SIGMA,
+    DepthNoise,
+    depth_noise,
+    middles,
+    second_differences,
+)
 from preshape.segmentation.options import SegmentOptions
 from preshape.sensing.scan import RangeScan
 
-#: A data estimate of the depth noise this many times the modelled one replaces it.
-NOISIER = 1.5
-
 #: The most smoothing (pixels) the noise of a view can call for.
 MAX_SMOOTHING = 6.0
-
-# Second differences of white noise have variance 6 sigma² (kernel 1, -2, 1).
-_MAD_TO_SIGMA = 1.4826 / np.sqrt(6.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,7 +45,10 @@ class ViewData:
             regions grow over.
         curvature: the view's H and K.
         types: (H, W) int, Besl's HK surface types of the available pixels (0 elsewhere).
-        sigma: depth noise standard deviation (m).
+        noise: the view's noise model along its rays.
+        sigma: depth noise standard deviation (m) at the view's median depth.
+        ray_sigma: (H, W) float, the depth noise standard deviation (m) of each pixel along
+            its ray, at its depth.
         point_sigma: (H, W) float, the noise standard deviation (m) of each point across the
             surface (see ``SegmentOptions.noise_model``).
         spacing: grid spacing on the surface at the view's depth (m).
@@ -60,42 +65,29 @@ class ViewData:
     available: BoolArray
     curvature: Curvature
     types: IntArray
+    noise: DepthNoise
     sigma: float
+    ray_sigma: FloatArray
     point_sigma: FloatArray
     spacing: float
     pixel_area: FloatArray
 
 
-def depth_sigma(scan: RangeScan, options: SegmentOptions) -> float:
-    """The depth noise standard deviation (m) of ``scan`` under ``options``' noise model.
+def view_noise(scan: RangeScan, options: SegmentOptions) -> DepthNoise:
+    """The noise along the rays of ``scan`` under ``options``' noise model (see
+    :func:`~preshape.segmentation.noise.depth_noise`)."""
+    return depth_noise(
+        scan,
+        model=options.noise_model,
+        noise_levels=options.noise_levels,
+        depth_sigma=options.depth_sigma,
+    )
 
-    ``options.depth_sigma`` when given; else the quantisation model ``depth_step * sqrt(1/12 +
-    noise_levels²)``, unless a robust estimate from the data (the median absolute deviation of
-    the second differences of depth) is more than :data:`NOISIER` times larger, or the depths
-    are not quantised: then the estimate. So a sensor noisier than assumed still gets
-    thresholds that fit it, while the estimate's own small bias (it reads quantised data some
-    15 % high) does not loosen those of one as assumed.
-    """
-    if options.depth_sigma is not None:
-        return options.depth_sigma
-    z = scan.depth
-    with np.errstate(invalid="ignore"):
-        diffs = np.concatenate(
-            [
-                (z[:, :-2] - 2 * z[:, 1:-1] + z[:, 2:]).ravel(),
-                (z[:-2] - 2 * z[1:-1] + z[2:]).ravel(),
-            ]
-        )
-    diffs = diffs[np.isfinite(diffs)]
-    model = float(scan.depth_step * np.sqrt(1.0 / 12.0 + options.noise_levels**2))
-    if len(diffs) == 0:
-        if model > 0:
-            return model
-        raise SegmentationError(
-            f"view {scan.view_id} is too small to estimate its depth noise; pass depth_sigma"
-        )
-    estimate = float(np.median(np.abs(diffs - np.median(diffs))) * _MAD_TO_SIGMA)
-    return model if model > 0 and estimate <= NOISIER * model else max(estimate, 1e-6)
+
+def depth_sigma(scan: RangeScan, options: SegmentOptions) -> float:
+    """The depth noise standard deviation (m) of ``scan`` under ``options``' noise model, at
+    the view's median depth (see :func:`view_noise`)."""
+    return float(view_noise(scan, options).sigma(np.median(scan.depth[scan.valid])))
 
 
 #: Fewest rows and columns of a view that segmentation takes.
@@ -126,15 +118,17 @@ def prepare_view(scan: RangeScan, options: SegmentOptions) -> ViewData:
             f"view {scan.view_id} is a grid of {scan.shape[0]} x {scan.shape[1]} pixels; "
             f"accepted: at least {MIN_GRID} x {MIN_GRID} (a surface needs neighbours all round)"
         )
-    sigma = depth_sigma(scan, options)
     h, w = scan.shape
     depth = scan.depth
+    noise = view_noise(scan, options)
+    median_depth = float(np.median(depth[valid]))
+    sigma = float(noise.sigma(median_depth))
+    ray_sigma = noise.sigma(np.where(valid, depth, median_depth))
     if scan.intrinsics is None:
         spacing = scan.pixel_size
         pixel_area = np.full((h, w), spacing * spacing)
     else:
         k = scan.intrinsics
-        median_depth = float(np.median(depth[valid]))
         spacing = median_depth / np.sqrt(k.fx * k.fy)
         rows, cols = np.mgrid[0:h, 0:w].astype(np.float64)
         cos_ray = 1.0 / np.sqrt(1.0 + ((cols - k.cx) / k.fx) ** 2 + ((rows - k.cy) / k.fy) ** 2)
@@ -182,7 +176,7 @@ def prepare_view(scan: RangeScan, options: SegmentOptions) -> ViewData:
         np.where(valid, depth, np.inf), floor=options.jump_sigmas * sigma, ratio=options.jump_ratio
     )
     types = hk_types(curv, available, sigmas=options.hk_sigmas)
-    point_sigma = _point_sigma(depth, valid, normals, toward, sigma, options)
+    point_sigma = _point_sigma(depth, valid, normals, toward, ray_sigma, options)
     # Growing works on the smallest window holding every surface pixel: the table and the
     # empty margin around an object would only slow it down.
     rows_any, cols_any = np.flatnonzero(surface.any(axis=1)), np.flatnonzero(surface.any(axis=0))
@@ -215,7 +209,9 @@ def prepare_view(scan: RangeScan, options: SegmentOptions) -> ViewData:
             sigma_second=curv.sigma_second,
         ),
         types=types[window],
+        noise=noise,
         sigma=sigma,
+        ray_sigma=flat(ray_sigma),
         point_sigma=flat(point_sigma),
         spacing=spacing,
         pixel_area=pixel_area[window],
@@ -227,31 +223,27 @@ def _point_sigma(
     valid: BoolArray,
     normals: FloatArray,
     toward: FloatArray,
-    sigma: float,
+    ray_sigma: FloatArray,
     options: SegmentOptions,
 ) -> FloatArray:
     """(H, W) float, each point's noise standard deviation (m) across the surface.
 
-    ``"depth"`` noise lies along the rays and moves a point off the surface by its component
-    along the normal: ``sigma * |normal . toward|``. ``"surface"`` noise is the same across
+    A sensor's noise lies along the rays and moves a point off the surface by its component
+    along the normal: ``ray_sigma * |normal . toward|``. ``"surface"`` noise is the same across
     every surface; it is estimated robustly from the second differences of depth, each scaled
     back across the surface by its pixel's cosine.
     """
     cos = np.abs(np.einsum("...i,...i->...", normals, toward))
-    if options.noise_model == "depth":
-        out: FloatArray = sigma * cos
+    if options.noise_model != "surface":
+        out: FloatArray = ray_sigma * cos
         return out
     with np.errstate(invalid="ignore"):
-        scaled = [
-            (depth[:, :-2] - 2 * depth[:, 1:-1] + depth[:, 2:]) * cos[:, 1:-1],
-            (depth[:-2] - 2 * depth[1:-1] + depth[2:]) * cos[1:-1],
-        ]
-    values = np.concatenate([v.ravel() for v in scaled])
+        values = second_differences(depth) * middles(cos)
     values = values[np.isfinite(values)]
     if len(values) == 0:
-        return np.full(depth.shape, sigma)
-    across = float(np.median(np.abs(values - np.median(values))) * _MAD_TO_SIGMA)
-    return np.full(depth.shape, max(across, 1e-6))
+        return ray_sigma.copy()
+    across = float(np.median(np.abs(values - np.median(values))) * MAD_TO_SIGMA)
+    return np.full(depth.shape, max(across, MIN_SIGMA))
 
 
 def bounding_box(mask: BoolArray, *, margin: int = 0) -> tuple[int, int, int, int] | None:
