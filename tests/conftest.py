@@ -97,6 +97,7 @@ def grasp_entry(
                 "normal": [-1.0, 0.0, 0.0],
                 "feature": features[0],
                 "link": 3,
+                "inferred": False,
             }
         ],
         "closure": {"projected": 0.8 * actual, "actual": actual, "digits": digits},
@@ -119,6 +120,7 @@ def feature_entry(feature_id: int, **fields: Any) -> dict[str, Any]:
         "area": 1e-4,
         "centroid": [0.0, 0.0, 0.0],
         "normal": [0.0, 0.0, 1.0],
+        "inferred": False,
     }
     return entry | fields
 

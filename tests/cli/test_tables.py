@@ -18,6 +18,7 @@ SPHERE = {
     "area": 2e-3,
     "centroid": [0, 0, 0.05],
     "normal": [0, 0, 1],
+    "inferred": False,
 }
 
 

@@ -112,8 +112,13 @@ def test_the_simulator_starts_from_the_joints_asked_for(plans: dict[str, Any]) -
 
 def test_a_plan_1_file_is_read_as_the_current_schema(plans: dict[str, Any]) -> None:
     old = json.loads(json.dumps(plans["cuboid/lateral"]))
+    # A plan/1 file: none of the fields plan/2 added.
     old["schema"] = "preshape.plan/1"
-    del old["input"]["views"]
+    del old["input"]["views"], old["input"]["tabletop"], old["objects"]
+    for entry in (*old["grasps"], *old["failures"]):
+        del entry["object"]
+    for entry in (*old["features"], *(c for g in old["grasps"] for c in g["contacts"])):
+        del entry["inferred"]
     read = plan_from_dict(old)
     assert read.input.views == ()
     again = plan_to_dict(read)

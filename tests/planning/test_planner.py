@@ -383,7 +383,7 @@ KNOWN = r": expected the id of one of plan\.features, \[0, 1, 2, 3, 4\], got"
         ("grasps.0.contacts.2.feature", 99, rf"grasps\[0\]\.contacts\[2\]\.feature{KNOWN} 99"),
         (
             "failures",
-            [{"thumb": 0, "finger1": 12, "finger2": 1, "reason": "x"}],
+            [{"thumb": 0, "finger1": 12, "finger2": 1, "reason": "x", "object": None}],
             rf"failures\[0\]\.finger1{KNOWN} 12",
         ),
         ("features.3.id", 0, r"features\[3\]\.id: expected an id no other feature has, got 0"),

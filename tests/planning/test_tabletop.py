@@ -58,8 +58,9 @@ def _view(mesh: trimesh.Trimesh, T: np.ndarray, view_id: int) -> RangeScan:
     )
 
 
-def _scene() -> ScanSet:
-    """Two boxes on a table at :data:`TABLE_Z`, seen from 45 deg on either side."""
+def _scene(*, overhead: bool = False) -> ScanSet:
+    """Two boxes on a table at :data:`TABLE_Z`, seen from 45 deg on either side, or by one
+    camera 0.5 m straight above (``overhead``), which sees their tops only."""
     table = trimesh.creation.box((0.5, 0.4, 0.02))
     table.apply_translation((0.0, 0.0, TABLE_Z - 0.01))
     parts = [table]
@@ -69,9 +70,11 @@ def _scene() -> ScanSet:
         parts.append(box)
     mesh = trimesh.util.concatenate(parts)
     target = np.array([0.0, 0.0, TABLE_Z])
-    poses = [
-        _look_at(np.array([x, y, TABLE_Z + 0.3]), target) for x, y in ((0.3, 0.0), (-0.3, 0.05))
-    ]
+    if overhead:
+        poses = [_look_at(np.array([0.0, 1e-3, TABLE_Z + 0.5]), target)]
+    else:
+        sides = ((0.3, 0.0), (-0.3, 0.05))
+        poses = [_look_at(np.array([x, y, TABLE_Z + 0.3]), target) for x, y in sides]
     return ScanSet(views=tuple(_view(mesh, T, k) for k, T in enumerate(poses)), source="boxes")
 
 
@@ -148,3 +151,24 @@ def test_the_table_says_what_of_each_object(plans: dict[str, Plan]) -> None:
         )
     rows = [line.split() for line in lines if line.strip()[:1].isdigit() and ":" in line.split()[1]]
     assert [row[1].split(":")[0] for row in rows] == [str(g.object) for g in result.grasps]
+
+
+def test_one_view_from_above_grasps_on_the_sides_it_infers() -> None:
+    """A single overhead view sees the boxes' tops only: the grasps' contacts are on the sides
+    inferred under the tops' outlines, within 3 mm of the true faces, and say so."""
+    ready = prepare(_scene(overhead=True))
+    inferred = {int(f.id) for f in ready.features if getattr(f, "inferred", False)}
+    assert inferred
+    result = plan(ready, task="lateral")
+    assert {g.object for g in result.grasps} == {0, 1}
+    data = plan_to_dict(result)
+    assert {f["id"] for f in data["features"] if f["inferred"]} == inferred
+    for grasp, entry in zip(result.grasps, data["grasps"], strict=True):
+        assert grasp.quality.force_closure
+        assert all(c["inferred"] == (c["feature"] in inferred) for c in entry["contacts"])
+        assert all(c.feature in inferred for c in grasp.contacts)
+        # The box this object is: the one whose centre is nearest the contacts'.
+        points = np.array([c.point for c in grasp.contacts])
+        (x, y), size = min(BOXES, key=lambda b: np.hypot(*(points[:, :2].mean(axis=0) - b[0])))
+        offset = np.abs(points - [x, y, size[2] / 2]) - np.array(size) / 2
+        assert np.abs(offset.max(axis=1)).max() <= 3e-3  # on a face of the true box

@@ -14,8 +14,13 @@ import numpy as np
 from preshape.errors import PlanningError
 from preshape.hand import Hand, Preshape, load_hand
 from preshape.planning.options import PlanOptions
-from preshape.planning.result import PlanInput, Prepared, ViewRecord
-from preshape.planning.tabletop import is_tabletop, set_on_table, tabletop_objects
+from preshape.planning.result import PlanInput, Prepared, SceneObject, ViewRecord
+from preshape.planning.tabletop import (
+    inferred_sides,
+    is_tabletop,
+    set_on_table,
+    tabletop_objects,
+)
 from preshape.segmentation import SegmentOptions, segment
 from preshape.sensing.fusion import TABLE_HEIGHT, fuse
 from preshape.sensing.readers import read_input
@@ -145,13 +150,15 @@ def prepare(
         )
     if not segmentation.features:
         raise PlanningError(f"input {label!r}: segmentation found no graspable feature")
-    objects, owner = (
-        ((), None)
-        if on_table is None
-        else tabletop_objects(on_table, segmentation.features, cloud.points)
-    )
+    features = tuple(segmentation.features)
+    objects: tuple[SceneObject, ...] = ()
+    owner = None
+    if on_table is not None:
+        objects, owner = tabletop_objects(on_table, features, cloud.points)
+        sides, objects = inferred_sides(on_table, objects, features)
+        features += sides
     return Prepared(
-        features=tuple(segmentation.features),
+        features=features,
         obstacles=cloud.points,
         obstacle_normals=cloud.normals,
         plan_input=PlanInput(

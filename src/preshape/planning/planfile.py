@@ -105,8 +105,9 @@ def _joints(state: JointState, roles: Mapping[str, int]) -> dict[str, Any]:
 @dataclass(frozen=True, eq=False)
 class RecordedFeature:
     """A feature as a plan file keeps it: ``id``, ``kind``, ``params``, ``area`` (m²), its
-    ``centroid`` (3,) m and mean outward unit ``normal`` (3,); its ``points`` and
-    ``normals`` (1, 3) are the centroid and mean normal, the file holding no member points."""
+    ``centroid`` (3,) m and mean outward unit ``normal`` (3,), and whether it is
+    ``inferred``; its ``points`` and ``normals`` (1, 3) are the centroid and mean normal, the
+    file holding no member points."""
 
     id: int
     kind: str
@@ -114,6 +115,7 @@ class RecordedFeature:
     area: float
     centroid: FloatArray
     normal: FloatArray
+    inferred: bool = False
 
     @property
     def points(self) -> FloatArray:
@@ -143,6 +145,7 @@ def _feature(feature: FeatureLike) -> dict[str, Any]:
         "area": float(feature.area),
         "centroid": _floats(centroid),
         "normal": _floats(normal),
+        "inferred": bool(getattr(feature, "inferred", False)),
     }
 
 
@@ -176,7 +179,7 @@ def _view(view: ViewRecord) -> dict[str, Any]:
     }
 
 
-def _grasp(grasp: Grasp, roles: Mapping[str, int]) -> dict[str, Any]:
+def _grasp(grasp: Grasp, roles: Mapping[str, int], inferred: set[int]) -> dict[str, Any]:
     c = grasp.closure
     return {
         "strategy": grasp.strategy.name,
@@ -193,6 +196,7 @@ def _grasp(grasp: Grasp, roles: Mapping[str, int]) -> dict[str, Any]:
                 "normal": _floats(contact.normal),
                 "feature": int(contact.feature),
                 "link": int(contact.link),
+                "inferred": int(contact.feature) in inferred,
             }
             for contact in grasp.contacts
         ],
@@ -243,6 +247,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
     """The plan file's content for ``plan`` (JSON-ready; see the module docstring)."""
     roles = plan.hand.role_indices
     T = plan.input.T_world_object
+    inferred = {int(f.id) for f in plan.features if getattr(f, "inferred", False)}
     return {
         "schema": SCHEMA,
         "input": {
@@ -259,7 +264,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         "wrist_error": list(plan.wrist_error),
         "features": [_feature(f) for f in plan.features],
         "timings": {k: float(v) for k, v in plan.timings.items()},
-        "grasps": [_grasp(g, roles) for g in plan.grasps],
+        "grasps": [_grasp(g, roles, inferred) for g in plan.grasps],
         "failures": [
             {
                 "thumb": f.grasping_set.thumb,
@@ -390,6 +395,7 @@ def _recorded_feature(entry: Mapping[str, Any]) -> RecordedFeature:
         area=float(entry["area"]),
         centroid=np.array(entry["centroid"], dtype=float),
         normal=np.array(entry["normal"], dtype=float),
+        inferred=bool(entry["inferred"]),
     )
 
 

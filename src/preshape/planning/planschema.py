@@ -138,6 +138,7 @@ _GRASP = record(
                     "normal": unit,
                     "feature": integer,
                     "link": integer,
+                    "inferred": boolean,
                 }
             )
         ),
@@ -203,6 +204,7 @@ _PLAN = record(
                     "area": non_negative,
                     "centroid": vector(3, coordinate),
                     "normal": unit,
+                    "inferred": boolean,
                 }
             )
         ),
@@ -363,19 +365,32 @@ def _objects_known(data: dict[str, Any], ids: set[int]) -> None:
                 raise fail(f"plan.{key}[{i}].object", expected, entry["object"])
 
 
+def _defaulted(entries: Any, **defaults: Any) -> Any:
+    """A list's objects each with ``defaults`` where it lacks them (anything else as it is)."""
+    if not isinstance(entries, list):
+        return entries
+    return [{**defaults, **e} if isinstance(e, dict) else e for e in entries]
+
+
 def _upgraded(data: Any) -> Any:
     """A ``preshape.plan/1`` document as the current schema has it (a copy, with no views,
-    tabletop or objects); anything else as it is."""
+    tabletop, objects or inferred features); anything else as it is."""
     if not (isinstance(data, dict) and data.get("schema") == READ_SCHEMAS[0]):
         return data
     upgraded = {"objects": [], **data, "schema": SCHEMA}
-    source = data.get("input")
-    if isinstance(source, dict):
-        upgraded["input"] = {"views": [], "tabletop": None, **source}
-    for key in ("grasps", "failures"):
-        entries = data.get(key)
-        if isinstance(entries, list):
-            upgraded[key] = [{"object": None, **e} if isinstance(e, dict) else e for e in entries]
+    if isinstance(data.get("input"), dict):
+        upgraded["input"] = {"views": [], "tabletop": None, **data["input"]}
+    if "features" in data:
+        upgraded["features"] = _defaulted(data["features"], inferred=False)
+    if "failures" in data:
+        upgraded["failures"] = _defaulted(data["failures"], object=None)
+    if "grasps" in data:
+        grasps = _defaulted(data["grasps"], object=None)
+        if isinstance(grasps, list):
+            for grasp in grasps:
+                if isinstance(grasp, dict) and "contacts" in grasp:
+                    grasp["contacts"] = _defaulted(grasp["contacts"], inferred=False)
+        upgraded["grasps"] = grasps
     return upgraded
 
 

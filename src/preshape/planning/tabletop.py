@@ -19,6 +19,8 @@ from scipy.spatial import cKDTree
 from preshape.arrays import FloatArray, IntArray
 from preshape.planning.result import SceneObject, Tabletop
 from preshape.planning.sets import FeatureLike
+from preshape.segmentation.features import Feature
+from preshape.segmentation.sides import infer_sides
 from preshape.sensing.isolate import Isolation, isolate_objects
 from preshape.sensing.scan import PointCloud, ScanSet
 from preshape.sensing.table import level
@@ -84,6 +86,46 @@ def set_on_table(scans: ScanSet, *, seed: int = 0) -> OnTable:
         warnings=tuple(w.message for w in levelled.warnings),
     )
     return OnTable(levelled_scans, tabletop, isolation, labels)
+
+
+#: Least number of inferred points that make an object's unseen side a feature.
+MIN_SIDE_POINTS = 30
+
+
+def inferred_sides(
+    on_table: OnTable, objects: Sequence[SceneObject], features: Sequence[FeatureLike]
+) -> tuple[tuple[Feature, ...], tuple[SceneObject, ...]]:
+    """Each object's unseen side (:func:`preshape.segmentation.sides.infer_sides`) as
+    free-form features marked ``inferred``, a piece of at least :data:`MIN_SIDE_POINTS`
+    points each, numbered after ``features``; and the ``objects`` with those among theirs."""
+    points = np.concatenate([v.points_world().reshape(-1, 3) for v in on_table.scans.views])
+    owner = np.concatenate([label.ravel() for label in on_table.labels])
+    next_id = 1 + max((int(f.id) for f in features), default=-1)
+    sides: list[Feature] = []
+    updated = []
+    for obj in objects:
+        ids = list(obj.features)
+        for side in infer_sides(points[owner == obj.id]):
+            if len(side.points) < MIN_SIDE_POINTS:
+                continue
+            sides.append(
+                Feature(
+                    id=next_id,
+                    kind="free-form",
+                    params={},
+                    points=side.points,
+                    normals=side.normals,
+                    view_ids=np.full(len(side.points), -1, dtype=np.int64),
+                    boundary=np.zeros((0, 3)),
+                    area=side.area,
+                    residual=0.0,
+                    inferred=True,
+                )
+            )
+            ids.append(next_id)
+            next_id += 1
+        updated.append(replace(obj, features=tuple(ids)))
+    return tuple(sides), tuple(updated)
 
 
 def tabletop_objects(

@@ -49,6 +49,8 @@ class Feature:
         boundary: (M, 3) float, points on the region's boundary in its views (m).
         area: surface area (m²), counting the views' overlap once.
         residual: RMS distance of the points to the fitted surface (m).
+        inferred: True for a surface no view saw, inferred from what they did
+            (:mod:`preshape.segmentation.sides`).
     """
 
     id: int
@@ -60,6 +62,7 @@ class Feature:
     boundary: FloatArray
     area: float
     residual: float
+    inferred: bool = False
 
     @property
     def centroid(self) -> FloatArray:
