@@ -55,6 +55,19 @@ def test_a_side_the_view_saw_is_not_inferred() -> None:
     assert np.sum(normals[:, 0] < -0.9) > 50  # the -x face still is inferred
 
 
+def test_points_of_no_surface_do_not_count_as_a_side_seen() -> None:
+    """Mixed pixels falling from the +x edge to the table: points of the object, but of no
+    surface seen; the side behind them is inferred all the same."""
+    top = _top((0.06, 0.04), 0.03)
+    z = np.arange(0.0, 0.03, 1e-3)
+    y = np.arange(-0.02, 0.02 + 1e-9, 1e-3)
+    gy, gz = np.meshgrid(y, z, indexing="ij")
+    veil = np.column_stack([np.full(gy.size, 0.03), gy.ravel(), gz.ravel()])
+    sides = infer_sides(np.concatenate([top, veil]), seen=top)
+    normals = np.concatenate([s.normals for s in sides])
+    assert np.sum(normals[:, 0] > 0.9) > 50
+
+
 @settings(max_examples=20, deadline=None)
 @given(st.floats(0.0, 2 * np.pi), st.floats(-0.2, 0.2), st.floats(-0.2, 0.2))
 def test_the_walls_move_with_the_object(turn: float, dx: float, dy: float) -> None:

@@ -139,9 +139,11 @@ def prepare(
         name, label = data.source or str(source), data.source or kind
         pose, n_views = data.T_world_object, len(data.views)
         # The collision checks keep one point per voxel: fuse (and fit normals to) only those.
-        cloud = fuse(data, min_height=TABLE_HEIGHT, voxel=opts.voxel)
+        # A real table's points scatter above it by its noise: what stands on it starts higher.
+        floor = TABLE_HEIGHT if on_table is None else on_table.isolation.margin
+        cloud = fuse(data, min_height=floor, voxel=opts.voxel)
         n_points = sum(
-            int(np.count_nonzero(view.points_world()[..., 2] > TABLE_HEIGHT)) for view in data.views
+            int(np.count_nonzero(view.points_world()[..., 2] > floor)) for view in data.views
         )
     if on_table is not None and not on_table.isolation.objects:
         raise PlanningError(

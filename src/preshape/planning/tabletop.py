@@ -103,9 +103,12 @@ def inferred_sides(
     next_id = 1 + max((int(f.id) for f in features), default=-1)
     sides: list[Feature] = []
     updated = []
+    by_id = {int(f.id): f for f in features}
     for obj in objects:
         ids = list(obj.features)
-        for side in infer_sides(points[owner == obj.id]):
+        surfaces = [np.asarray(by_id[i].points, dtype=float) for i in obj.features]
+        seen = np.concatenate(surfaces) if surfaces else None
+        for side in infer_sides(points[owner == obj.id], seen=seen):
             if len(side.points) < MIN_SIDE_POINTS:
                 continue
             sides.append(

@@ -42,7 +42,12 @@ class InferredSide:
 
 
 def infer_sides(
-    points: ArrayLike, *, cell: float = CELL, low: float = LOW, step: float = STEP
+    points: ArrayLike,
+    *,
+    seen: ArrayLike | None = None,
+    cell: float = CELL,
+    low: float = LOW,
+    step: float = STEP,
 ) -> list[InferredSide]:
     """The unseen side of the object whose seen ``points`` (N, 3) m stand on the table z = 0,
     in pieces: each a run of outline cells (8-connected) facing into one of :data:`SECTORS`.
@@ -50,8 +55,11 @@ def infer_sides(
     The footprint is the ``cell`` (m) squares its points fall in, closed over gaps of a cell
     and with its holes filled; its outline is the footprint's cells that touch a cell outside,
     each facing away from the footprint (the gradient of the smoothed footprint). Under each
-    outline cell the side is inferred from ``low`` (m) up to the lowest point seen over that
-    cell or its neighbours, one point every ``step`` (m), on the outline's outer edge.
+    outline cell the side is inferred from ``low`` (m) up to the lowest of the ``seen``
+    points (M, 3) m over that cell or its neighbours, one point every ``step`` (m), on the
+    outline's outer edge. ``seen`` defaults to ``points``; give the points of the surfaces a
+    view saw (its features) so that what no surface holds, mixed pixels falling from an edge
+    to the table, does not count as a side seen.
     """
     p = np.asarray(points, dtype=float).reshape(-1, 3)
     if len(p) < 3 or not np.all(np.isfinite(p)):
@@ -63,13 +71,20 @@ def infer_sides(
     origin = p[:, :2].min(axis=0) - 3 * cell
     ij = np.floor((p[:, :2] - origin) / cell).astype(np.int64)
     shape = tuple(ij.max(axis=0) + 4)
-    seen = np.zeros(shape, dtype=bool)
-    seen[ij[:, 0], ij[:, 1]] = True
-    footprint = ndimage.binary_fill_holes(ndimage.binary_closing(seen, iterations=1))
+    occupied = np.zeros(shape, dtype=bool)
+    occupied[ij[:, 0], ij[:, 1]] = True
+    footprint = ndimage.binary_fill_holes(ndimage.binary_closing(occupied, iterations=1))
     outline = footprint & ~ndimage.binary_erosion(footprint)
     # The lowest point seen over each cell, spread to the cells around it that saw none.
     lowest = np.full(shape, np.inf)
-    np.minimum.at(lowest, (ij[:, 0], ij[:, 1]), p[:, 2])
+    surface = p if seen is None else np.asarray(seen, dtype=float).reshape(-1, 3)
+    at = np.floor((surface[:, :2] - origin) / cell).astype(np.int64)
+    inside = np.all((at >= 0) & (at < shape), axis=1)
+    np.minimum.at(lowest, (at[inside, 0], at[inside, 1]), surface[inside, 2])
+    # A cell of the footprint no surface was seen over reaches from its top down.
+    top = np.full(shape, -np.inf)
+    np.maximum.at(top, (ij[:, 0], ij[:, 1]), p[:, 2])
+    lowest = np.where(np.isfinite(lowest), lowest, np.where(occupied, top, np.inf))
     lowest = ndimage.grey_erosion(lowest, size=3)
     smooth = ndimage.gaussian_filter(footprint.astype(float), 1.0)
     gx, gy = np.gradient(smooth)
