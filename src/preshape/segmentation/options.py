@@ -70,10 +70,12 @@ class SegmentOptions:
         crease_angle: adjacent surfaces, not both planes, whose fitted models' normals agree
             within this angle (rad) where they meet, with no depth discontinuity between them,
             merge into one ``"free-form"`` surface (see
-            :mod:`~preshape.segmentation.freeform`); 0 (the default): none. ``FREE_FORM_ANGLE``
-            (20 degrees) suits real free-form objects (the bunny's scans), but also makes
-            free-form surfaces of the curved scraps that growing leaves on a polyhedron's
-            creases.
+            :mod:`~preshape.segmentation.freeform`); 0: none. ``FREE_FORM_ANGLE`` (20 degrees)
+            suits real free-form objects (the bunny's scans), but also makes free-form
+            surfaces of the curved scraps that growing leaves on a polyhedron's creases in
+            the simulated striper's scans. None (the default): ``FREE_FORM_ANGLE`` for
+            unquantised views (real scans and cameras, clouds), 0 for views quantised into
+            levels as the striper's are.
         drop_ground: drop points within ``ground_sigmas * sigma`` of the table z = 0.
         ground_sigmas: see ``drop_ground``.
     """
@@ -97,14 +99,15 @@ class SegmentOptions:
     min_radius: float = 0.008
     fingertip_radius: float = 0.008
     contact_fraction: float = 0.5
-    crease_angle: float = 0.0
+    crease_angle: float | None = None
     drop_ground: bool = True
     ground_sigmas: float = 3.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("drop_ground", "depth_sigma", "noise_model") or isinstance(value, bool):
+            skipped = f.name in ("drop_ground", "depth_sigma", "noise_model")
+            if skipped or value is None or isinstance(value, bool):
                 continue
             if not (np.isfinite(value) and value >= 0):
                 raise SegmentationError(
@@ -128,7 +131,7 @@ class SegmentOptions:
             raise SegmentationError(
                 f"option normal_tolerance must be in (0, pi/2) rad, got {self.normal_tolerance}"
             )
-        if not self.crease_angle < np.pi / 2:
+        if self.crease_angle is not None and not 0 <= self.crease_angle < np.pi / 2:
             raise SegmentationError(
                 f"option crease_angle must be in [0, pi/2) rad, got {self.crease_angle}"
             )

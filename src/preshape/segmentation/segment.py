@@ -14,7 +14,7 @@ from preshape.segmentation.features import Feature, build_feature, fingertip_ope
 from preshape.segmentation.freeform import absorb_leftovers, merged, smooth_unions
 from preshape.segmentation.growing import Patch, grow_view
 from preshape.segmentation.merging import merge_patches
-from preshape.segmentation.options import SegmentOptions
+from preshape.segmentation.options import FREE_FORM_ANGLE, SegmentOptions
 from preshape.segmentation.view import ViewData, view_data
 from preshape.sensing.scan import PointCloud, RangeScan, ScanSet
 
@@ -98,11 +98,15 @@ def segment(
     ]
     # A surface of less area than the fingertip's disk cannot hold it.
     disk = np.pi * options.fingertip_radius**2
-    if options.crease_angle > 0:
+    crease = options.crease_angle
+    if crease is None:
+        quantised = all(scan.depth_step > 0 for scan in scans)
+        crease = 0.0 if quantised else FREE_FORM_ANGLE
+    if crease > 0:
         groups = absorb_leftovers(
             [
                 merged(groups, members, views)
-                for members in smooth_unions(groups, views, crease_angle=options.crease_angle)
+                for members in smooth_unions(groups, views, crease_angle=crease)
             ],
             views,
         )
