@@ -24,7 +24,8 @@ def register(subparsers: Any) -> None:
         "segment",
         help="segment range data into plane and quadric surface features",
         description=(
-            "Segment INPUT into plane, sphere, cylinder and general quadric surfaces and print "
+            "Segment INPUT into plane, sphere, cylinder, general quadric and free-form surfaces "
+            "and print "
             "the graspable features (those the 4 mm contact disk of an 8 mm fingertip fits on, "
             "of at least the tip's disk in area) in mm. INPUT is "
             "a scan file (.npz), a mesh (scanned with the striper's defaults), a depth image "
@@ -163,6 +164,8 @@ def _describe(f: Feature) -> str:
     if f.kind == "cylinder":
         a = np.asarray(p["axis"])
         return f"radius {float(p['radius']) * 1e3:.1f}, axis ({a[0]:.2f}, {a[1]:.2f}, {a[2]:.2f})"
+    if f.kind == "free-form":
+        return "smooth surfaces merged" + (", inferred" if getattr(f, "inferred", False) else "")
     return "general quadric"
 
 
