@@ -101,14 +101,17 @@ def input_options(args: argparse.Namespace) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     """Read, segment, print; optionally evaluate and draw."""
     start = time.perf_counter()
-    data = range_views(read_input(args.input, **input_options(args)))
+    given = read_input(args.input, **input_options(args))
+    # The views segmented, for the counts, the evaluation and the figure; the input itself is
+    # segmented as plan segments it (a cloud as a cloud).
+    data = range_views(given)
     read = time.perf_counter() - start
     if args.evaluate and any(view.labels is None for view in data.views):
         raise SegmentationError(
             f"{args.input}: --evaluate needs ground-truth labels in every view; a simulated "
             "scan of a procedural object has them"
         )
-    seg = segment(data)
+    seg = segment(given)
     evaluation = evaluate(data, seg) if args.evaluate else None
     if args.json:
         out: dict[str, Any] = {
