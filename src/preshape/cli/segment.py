@@ -168,7 +168,7 @@ def _describe(f: Feature) -> str:
         a = np.asarray(p["axis"])
         return f"radius {float(p['radius']) * 1e3:.1f}, axis ({a[0]:.2f}, {a[1]:.2f}, {a[2]:.2f})"
     if f.kind == "free-form":
-        return "smooth surfaces merged" + (", inferred" if getattr(f, "inferred", False) else "")
+        return "smooth surfaces merged" + (", inferred" if f.inferred else "")
     return "general quadric"
 
 

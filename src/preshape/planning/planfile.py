@@ -247,7 +247,8 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
     """The plan file's content for ``plan`` (JSON-ready; see the module docstring)."""
     roles = plan.hand.role_indices
     T = plan.input.T_world_object
-    inferred = {int(f.id) for f in plan.features if getattr(f, "inferred", False)}
+    features = [_feature(f) for f in plan.features]
+    inferred = {f["id"] for f in features if f["inferred"]}
     return {
         "schema": SCHEMA,
         "input": {
@@ -262,7 +263,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         "hand": hand_to_dict(plan.hand),
         "task": plan.task.value,
         "wrist_error": list(plan.wrist_error),
-        "features": [_feature(f) for f in plan.features],
+        "features": features,
         "timings": {k: float(v) for k, v in plan.timings.items()},
         "grasps": [_grasp(g, roles, inferred) for g in plan.grasps],
         "failures": [

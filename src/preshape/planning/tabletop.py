@@ -32,13 +32,25 @@ OWNER_REACH = 0.006
 @dataclass(frozen=True, eq=False)
 class OnTable:
     """A scan set set on its table (:func:`set_on_table`): the levelled ``scans``, the
-    ``tabletop`` record, the ``isolation`` of its objects and ``labels``, per view (H, W)
-    the object id of each pixel (-1: none)."""
+    ``tabletop`` record, the ``isolation`` of its objects, every view's pixels' world
+    ``points`` (N, 3) m, view after view (NaN: no return), and the ``owner`` (N,) object id
+    of each (-1: none)."""
 
     scans: ScanSet
     tabletop: Tabletop
     isolation: Isolation
-    labels: tuple[IntArray, ...]
+    points: FloatArray
+    owner: IntArray
+
+    @property
+    def labels(self) -> tuple[IntArray, ...]:
+        """Per view (H, W), the object id of each pixel (-1: none)."""
+        shapes = [view.shape for view in self.scans.views]
+        starts = np.cumsum([0] + [h * w for h, w in shapes])
+        return tuple(
+            self.owner[a:b].reshape(shape)
+            for a, b, shape in zip(starts, starts[1:], shapes, strict=False)
+        )
 
     def objects_only(self) -> ScanSet:
         """The scan set with every pixel that is not an object's made a no-return: what
@@ -67,25 +79,19 @@ def set_on_table(scans: ScanSet, *, seed: int = 0) -> OnTable:
     views = tuple(replace(v, T_world_sensor=move @ v.T_world_sensor) for v in scans.views)
     levelled_scans = replace(scans, views=views)
     grids = [view.points_world() for view in views]
-    plane = levelled.plane_world
-    if len(grids) == 1:
-        isolation = isolate_objects(grids[0], plane)
-    else:
-        isolation = isolate_objects(np.concatenate([g.reshape(-1, 3) for g in grids]), plane)
-    flat = np.full(sum(g.shape[0] * g.shape[1] for g in grids), -1, dtype=np.int64)
+    points = np.concatenate([g.reshape(-1, 3) for g in grids])
+    # One view is isolated in its image, several in their points.
+    isolation = isolate_objects(grids[0] if len(grids) == 1 else points, levelled.plane_world)
+    owner = np.full(len(points), -1, dtype=np.int64)
     for k, obj in enumerate(isolation.objects):
-        flat[obj.indices] = k
-    starts = np.cumsum([0] + [g.shape[0] * g.shape[1] for g in grids])
-    labels = tuple(
-        flat[a:b].reshape(g.shape[:2]) for a, b, g in zip(starts, starts[1:], grids, strict=False)
-    )
+        owner[obj.indices] = k
     c = levelled.correction
     tabletop = Tabletop(
         tilt=None if c is None else c.tilt,
         shift=None if c is None else c.shift,
         warnings=tuple(w.message for w in levelled.warnings),
     )
-    return OnTable(levelled_scans, tabletop, isolation, labels)
+    return OnTable(levelled_scans, tabletop, isolation, points, owner)
 
 
 #: Least number of inferred points that make an object's unseen side a feature.
@@ -98,8 +104,7 @@ def inferred_sides(
     """Each object's unseen side (:func:`preshape.segmentation.sides.infer_sides`) as
     free-form features marked ``inferred``, a piece of at least :data:`MIN_SIDE_POINTS`
     points each, numbered after ``features``; and the ``objects`` with those among theirs."""
-    points = np.concatenate([v.points_world().reshape(-1, 3) for v in on_table.scans.views])
-    owner = np.concatenate([label.ravel() for label in on_table.labels])
+    points, owner = on_table.points, on_table.owner
     next_id = 1 + max((int(f.id) for f in features), default=-1)
     sides: list[Feature] = []
     updated = []
@@ -137,11 +142,8 @@ def tabletop_objects(
     """The objects of ``on_table`` with the ids of their ``features`` (each feature the
     object most of its points are nearest), and the object id of each ``obstacles`` (M, 3)
     point (the nearest object point's within :data:`OWNER_REACH`, else -1)."""
-    views = on_table.scans.views
-    points = np.concatenate([v.points_world().reshape(-1, 3) for v in views])
-    owner = np.concatenate([label.ravel() for label in on_table.labels])
-    keep = owner >= 0
-    points, owner = points[keep], owner[keep]
+    keep = on_table.owner >= 0
+    points, owner = on_table.points[keep], on_table.owner[keep]
     tree = cKDTree(points)
     of_feature = {}
     for feature in features:
