@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from preshape.errors import TooWideError
+from preshape.errors import PlanningError, TooWideError
 from preshape.planning import (
     Plan,
     PlanOptions,
@@ -172,3 +172,12 @@ def test_one_view_from_above_grasps_on_the_sides_it_infers() -> None:
         (x, y), size = min(BOXES, key=lambda b: np.hypot(*(points[:, :2].mean(axis=0) - b[0])))
         offset = np.abs(points - [x, y, size[2] / 2]) - np.array(size) / 2
         assert np.abs(offset.max(axis=1)).max() <= 3e-3  # on a face of the true box
+
+
+def test_an_empty_table_is_refused_before_segmenting() -> None:
+    table = trimesh.creation.box((0.5, 0.4, 0.02))
+    table.apply_translation((0.0, 0.0, TABLE_Z - 0.01))
+    T = _look_at(np.array([0.0, 1e-3, TABLE_Z + 0.5]), np.array([0.0, 0.0, TABLE_Z]))
+    empty = ScanSet(views=(_view(table, T, 0),), source="empty table")
+    with pytest.raises(PlanningError, match=r"'empty table': no object stands on the table"):
+        prepare(empty)

@@ -125,6 +125,12 @@ def prepare(
     if isinstance(data, ScanSet) and tabletop:
         on_table = set_on_table(data)
         data = on_table.scans
+        # Checked before segmenting: with no object there is nothing to segment.
+        if not on_table.isolation.objects:
+            raise PlanningError(
+                f"input {data.source or kind!r}: no object stands on the table (none at least "
+                f"{on_table.isolation.margin * 1e3:.0f} mm above it and over it)"
+            )
     sensed = time.perf_counter()
     segmentation = segment(
         data if on_table is None else on_table.objects_only(), options=segment_options
@@ -144,11 +150,6 @@ def prepare(
         cloud = fuse(data, min_height=floor, voxel=opts.voxel)
         n_points = sum(
             int(np.count_nonzero(view.points_world()[..., 2] > floor)) for view in data.views
-        )
-    if on_table is not None and not on_table.isolation.objects:
-        raise PlanningError(
-            f"input {label!r}: no object stands on the table (none at least "
-            f"{on_table.isolation.margin * 1e3:.0f} mm above it and over it)"
         )
     if not segmentation.features:
         raise PlanningError(f"input {label!r}: segmentation found no graspable feature")
